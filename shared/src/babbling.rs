@@ -1,0 +1,515 @@
+//! Interest-driven Goal Babbling (§3.3, Algorithm 1) as a step API, so that
+//! the offline experiment runner and the daemon run the same code:
+//!
+//! ```text
+//! loop {
+//!     let q = gb.next_command();      // Alg. 1 l. 5–9: goal, target, Ĝ, noise, clamp
+//!     let x = robot.execute(q);       // l. 10 (the caller's robot)
+//!     if gb.observe(&x)?.epoch_done { // l. 11–14: weight, train, interest
+//!         let errs = validate(&gb);   // l. 16 (noise-free commands, caller's robot)
+//!         gb.end_epoch(&errs)?;       // l. 17 + OEMR (§3.5)
+//!     }
+//! }
+//! ```
+
+use crate::interest::GoalErrors;
+use crate::llm::{Llm, LlmError, Scratch};
+use crate::noise::ExplorationNoise;
+use crate::params::LearningParams;
+use crate::path;
+use crate::rng::Rng;
+use crate::selection::{GoalSelection, Selector};
+use crate::weights::gb_weight;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+#[derive(Debug, Error, PartialEq)]
+pub enum BabbleError {
+    #[error(transparent)]
+    Llm(#[from] LlmError),
+    #[error("invalid learning parameters: {}", .0.join("; "))]
+    Params(Vec<String>),
+    #[error("{0}")]
+    Setup(String),
+    #[error("observe() called without a pending command from next_command()")]
+    NoPendingCommand,
+    #[error("expected {expected} validation errors (one per training goal), got {got}")]
+    ValidationCount { expected: usize, got: usize },
+}
+
+/// Joint limits (radians), one [lo, hi] pair per joint.
+pub type Limits = Vec<[f64; 2]>;
+
+/// What one observed sample did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepOutcome {
+    pub weight: f64,
+    pub inserted_prototype: Option<usize>,
+    /// The trial toward a goal ended at this sample (index, error in metres).
+    pub goal_reached: Option<(usize, f64)>,
+    /// L samples have been taken since the last epoch end.
+    pub epoch_done: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct Sample {
+    x: Vec<f64>,
+    q: Vec<f64>,
+    w: f64,
+}
+
+/// The whole learner state; serializable (see [`crate::persist`]).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct GoalBabbling {
+    params: LearningParams,
+    limits: Limits,
+    /// Training goals G_train (metres), x_home among them.
+    goals: Vec<Vec<f64>>,
+    home_goal: usize,
+    llm: Llm,
+    errors: GoalErrors,
+    selector: Selector,
+    noise: ExplorationNoise,
+    rng: Rng,
+    // Path state.
+    current_goal: Option<usize>,
+    path_from: Vec<f64>,
+    path_goal: usize,
+    path_step: usize,
+    path_len: usize,
+    // The previous sample (for Eq. 3.4) and the pending command.
+    prev_target: Vec<f64>,
+    prev_obs: Vec<f64>,
+    prev_q: Vec<f64>,
+    target: Vec<f64>,
+    command: Vec<f64>,
+    pending: bool,
+    replay: Vec<Sample>,
+    samples: u64,
+    samples_in_epoch: usize,
+    epoch: u64,
+    #[serde(skip)]
+    scratch: Scratch,
+}
+
+impl PartialEq for GoalBabbling {
+    fn eq(&self, o: &Self) -> bool {
+        self.params == o.params
+            && self.limits == o.limits
+            && self.goals == o.goals
+            && self.llm == o.llm
+            && self.errors == o.errors
+            && self.selector == o.selector
+            && self.noise == o.noise
+            && self.rng == o.rng
+            && self.current_goal == o.current_goal
+            && self.path_step == o.path_step
+            && self.replay == o.replay
+            && self.samples == o.samples
+            && self.epoch == o.epoch
+            && self.command == o.command
+    }
+}
+
+fn dist(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Clamps q to the joint limits in place; non-finite entries go to the
+/// middle of their range (never commanded as NaN).
+pub fn clamp_to_limits(q: &mut [f64], limits: &[[f64; 2]]) {
+    for (v, [lo, hi]) in q.iter_mut().zip(limits) {
+        *v = if v.is_finite() {
+            v.clamp(*lo, *hi)
+        } else {
+            0.5 * (lo + hi)
+        };
+    }
+}
+
+impl GoalBabbling {
+    /// `x_home` is the observed position at `q_home`; it is added to the goals
+    /// if absent (returned flag) — in interest-driven GB x_home is a goal.
+    pub fn new(
+        params: LearningParams,
+        limits: Limits,
+        q_home: &[f64],
+        x_home: &[f64],
+        goals: Vec<Vec<f64>>,
+        seed: u64,
+    ) -> Result<(Self, bool), BabbleError> {
+        let probs = params.problems();
+        if !probs.is_empty() {
+            return Err(BabbleError::Params(probs));
+        }
+        let (n, m) = (x_home.len(), q_home.len());
+        if limits.len() != m {
+            return Err(BabbleError::Setup(format!(
+                "{} joint limits for {m} joints",
+                limits.len()
+            )));
+        }
+        if let Some(g) = goals.iter().find(|g| g.len() != n) {
+            return Err(BabbleError::Setup(format!(
+                "goal {g:?} has {} coordinates, expected {n}",
+                g.len()
+            )));
+        }
+        let mut goals = goals;
+        let home_goal = goals.iter().position(|g| dist(g, x_home) < 1e-9);
+        let added = home_goal.is_none();
+        let home_goal = home_goal.unwrap_or_else(|| {
+            goals.push(x_home.to_vec());
+            goals.len() - 1
+        });
+        let llm = Llm::new(x_home, q_home, params.radius, params.eta)?;
+        let mut rng = Rng::seed(seed);
+        let max_range = limits.iter().map(|[l, h]| h - l).fold(0.0, f64::max);
+        let sigma: Vec<f64> = limits
+            .iter()
+            .map(|[l, h]| {
+                if params.sigma_by_range && max_range > 0.0 {
+                    params.sigma * (h - l) / max_range
+                } else {
+                    params.sigma
+                }
+            })
+            .collect();
+        let noise = ExplorationNoise::new(n, sigma, params.kappa, &mut rng);
+        let errors = GoalErrors::new(goals.len(), params.window);
+        let selector = Selector::new(params.signal, params.lambda, params.alpha);
+        Ok((
+            GoalBabbling {
+                limits,
+                home_goal,
+                llm,
+                errors,
+                selector,
+                noise,
+                rng,
+                current_goal: Some(home_goal),
+                path_from: x_home.to_vec(),
+                path_goal: home_goal,
+                path_step: 0,
+                path_len: 0,
+                prev_target: x_home.to_vec(),
+                prev_obs: x_home.to_vec(),
+                prev_q: q_home.to_vec(),
+                target: x_home.to_vec(),
+                command: q_home.to_vec(),
+                pending: false,
+                replay: Vec::with_capacity(params.samples_per_epoch),
+                samples: 0,
+                samples_in_epoch: 0,
+                epoch: 0,
+                scratch: Scratch::default(),
+                goals,
+                params,
+            },
+            added,
+        ))
+    }
+
+    pub fn params(&self) -> &LearningParams {
+        &self.params
+    }
+    pub fn llm(&self) -> &Llm {
+        &self.llm
+    }
+    pub fn goals(&self) -> &[Vec<f64>] {
+        &self.goals
+    }
+    pub fn home_goal(&self) -> usize {
+        self.home_goal
+    }
+    pub fn errors(&self) -> &GoalErrors {
+        &self.errors
+    }
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+    pub fn epoch(&self) -> u64 {
+        self.epoch
+    }
+    pub fn limits(&self) -> &[[f64; 2]] {
+        &self.limits
+    }
+    /// The current per-goal selection scores (interest, or the PMF).
+    pub fn scores(&mut self) -> Vec<f64> {
+        self.selector.scores(&self.errors).to_vec()
+    }
+
+    /// Noise-free estimate Ĝ(x), clamped to the joint limits (radians).
+    pub fn estimate_into(
+        &self,
+        x: &[f64],
+        out: &mut [f64],
+        s: &mut Scratch,
+    ) -> Result<(), LlmError> {
+        self.llm.predict_into(x, out, s)?;
+        clamp_to_limits(out, &self.limits);
+        Ok(())
+    }
+
+    pub fn estimate(&self, x: &[f64]) -> Result<Vec<f64>, LlmError> {
+        let mut out = vec![0.0; self.llm.output_dim()];
+        self.estimate_into(x, &mut out, &mut Scratch::default())?;
+        Ok(out)
+    }
+
+    /// Alg. 1 l. 5–9: the next exploratory command q⁺ₜ = Ĝ(x*ₜ) + Aₜx*ₜ + cₜ,
+    /// clamped to the joint limits. Also returns the target x*ₜ.
+    pub fn next_command(&mut self) -> &[f64] {
+        if self.path_step >= self.path_len {
+            let next = self
+                .selector
+                .select(&self.errors, self.current_goal, &mut self.rng);
+            let from = self
+                .current_goal
+                .map_or_else(|| self.prev_obs.clone(), |g| self.goals[g].clone());
+            self.path_len = path::steps_for(
+                dist(&from, &self.goals[next]),
+                self.params.steps_per_goal,
+                self.params.step_length,
+            );
+            self.path_from = from;
+            self.path_goal = next;
+            self.path_step = 0;
+        }
+        self.path_step += 1;
+        path::target(
+            &self.path_from,
+            &self.goals[self.path_goal],
+            self.path_step,
+            self.path_len,
+            &mut self.target,
+        );
+        // Ĝ is finite for finite targets; a failure here would be a bug.
+        self.llm
+            .predict_into(&self.target, &mut self.command, &mut self.scratch)
+            .expect("targets are finite and of the task dimension");
+        self.noise.apply(&self.target, &mut self.command);
+        self.noise.step(&mut self.rng);
+        clamp_to_limits(&mut self.command, &self.limits);
+        self.pending = true;
+        &self.command
+    }
+
+    /// The pending (or last) command q⁺ₜ (radians).
+    pub fn command(&self) -> &[f64] {
+        &self.command
+    }
+
+    /// The target x*ₜ of the pending command.
+    pub fn target(&self) -> &[f64] {
+        &self.target
+    }
+
+    /// Alg. 1 l. 10–14 with the observed x⁺ₜ of the pending command: weight
+    /// (Eq. 3.4), train (Eq. 3.5), store for OEMR, update E(goal) at a path end.
+    pub fn observe(&mut self, x_obs: &[f64]) -> Result<StepOutcome, BabbleError> {
+        if !self.pending {
+            return Err(BabbleError::NoPendingCommand);
+        }
+        if x_obs.len() != self.llm.input_dim() || x_obs.iter().any(|v| !v.is_finite()) {
+            return Err(LlmError::NonFinite {
+                what: "observed position",
+                values: x_obs.to_vec(),
+            }
+            .into());
+        }
+        self.pending = false;
+        let w = gb_weight(
+            &self.target,
+            &self.prev_target,
+            x_obs,
+            &self.prev_obs,
+            &self.command,
+            &self.prev_q,
+        );
+        let out = self.llm.train(x_obs, &self.command, w)?;
+        if self.params.replay && w > 0.0 {
+            self.replay.push(Sample {
+                x: x_obs.to_vec(),
+                q: self.command.clone(),
+                w,
+            });
+        }
+        let mut goal_reached = None;
+        if self.path_step >= self.path_len {
+            let e = dist(x_obs, &self.goals[self.path_goal]);
+            self.errors.record(self.path_goal, e);
+            self.current_goal = Some(self.path_goal);
+            goal_reached = Some((self.path_goal, e));
+        }
+        self.prev_target.copy_from_slice(&self.target);
+        self.prev_obs.copy_from_slice(x_obs);
+        self.prev_q.copy_from_slice(&self.command);
+        self.samples += 1;
+        self.samples_in_epoch += 1;
+        let epoch_done = self.samples_in_epoch >= self.params.samples_per_epoch;
+        Ok(StepOutcome {
+            weight: w,
+            inserted_prototype: out.inserted,
+            goal_reached,
+            epoch_done,
+        })
+    }
+
+    /// Alg. 1 l. 16–17 and §3.5: record the validation errors (one per training
+    /// goal, metres; they update E(gᵢ) and the FF windows), then OEMR: replay
+    /// the epoch's samples `replay_passes` times, in order, and drop them.
+    pub fn end_epoch(&mut self, validation_errors: &[f64]) -> Result<(), BabbleError> {
+        if validation_errors.len() != self.goals.len() {
+            return Err(BabbleError::ValidationCount {
+                expected: self.goals.len(),
+                got: validation_errors.len(),
+            });
+        }
+        for (g, &e) in validation_errors.iter().enumerate() {
+            self.errors.record(g, e);
+        }
+        if self.params.replay {
+            for _ in 0..self.params.replay_passes {
+                for s in &self.replay {
+                    self.llm.train(&s.x, &s.q, s.w)?;
+                }
+            }
+        }
+        self.replay.clear();
+        self.samples_in_epoch = 0;
+        self.epoch += 1;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::selection::Signal;
+
+    /// A 2-link planar arm, enough to check the loop end to end.
+    fn fk(q: &[f64]) -> Vec<f64> {
+        let (a, b) = (q[0], q[0] + q[1]);
+        vec![0.5 * a.cos() + 0.5 * b.cos(), 0.5 * a.sin() + 0.5 * b.sin()]
+    }
+
+    fn setup(signal: Signal, replay: bool) -> GoalBabbling {
+        let params = LearningParams {
+            signal,
+            replay,
+            eta: 0.2,
+            sigma: 0.05,
+            radius: 0.1,
+            samples_per_epoch: 50,
+            ..Default::default()
+        };
+        let q_home = [0.3, 1.2];
+        let goals = vec![
+            vec![0.6, 0.4],
+            vec![0.3, 0.7],
+            vec![0.7, 0.1],
+            vec![0.5, 0.6],
+        ];
+        let (gb, added) = GoalBabbling::new(
+            params,
+            vec![[-3.0, 3.0], [0.0, 3.0]],
+            &q_home,
+            &fk(&q_home),
+            goals,
+            1,
+        )
+        .unwrap();
+        assert!(added);
+        gb
+    }
+
+    fn run(gb: &mut GoalBabbling, epochs: usize) -> f64 {
+        let mut last = 0.0;
+        for _ in 0..epochs {
+            loop {
+                let q = gb.next_command().to_vec();
+                assert!(q
+                    .iter()
+                    .zip(gb.limits())
+                    .all(|(v, [l, h])| v >= l && v <= h));
+                if gb.observe(&fk(&q)).unwrap().epoch_done {
+                    break;
+                }
+            }
+            let errs: Vec<f64> = gb
+                .goals()
+                .iter()
+                .map(|g| dist(&fk(&gb.estimate(g).unwrap()), g))
+                .collect();
+            last = crate::stats::rmse(&errs);
+            gb.end_epoch(&errs).unwrap();
+        }
+        last
+    }
+
+    #[test]
+    fn learns_a_two_link_arm() {
+        for signal in [Signal::Interest, Signal::Random] {
+            let mut gb = setup(signal, true);
+            let before: Vec<f64> = gb
+                .goals()
+                .iter()
+                .map(|g| dist(&fk(&gb.estimate(g).unwrap()), g))
+                .collect();
+            let after = run(&mut gb, 60);
+            assert!(
+                after < 0.2 * crate::stats::rmse(&before),
+                "{signal}: {after} vs {before:?}"
+            );
+            assert!(after < 0.01, "{signal}: RMSE {after} m");
+        }
+    }
+
+    #[test]
+    fn deterministic_and_observe_needs_a_command() {
+        let mut a = setup(Signal::Interest, true);
+        let mut b = setup(Signal::Interest, true);
+        assert_eq!(a.observe(&[0.0, 0.0]), Err(BabbleError::NoPendingCommand));
+        assert_eq!(run(&mut a, 5), run(&mut b, 5));
+        assert!(a == b);
+        a.next_command();
+        assert!(a.observe(&[f64::NAN, 0.0]).is_err());
+        assert!(a.end_epoch(&[0.0]).is_err());
+    }
+
+    #[test]
+    fn rejects_bad_setup() {
+        let p = LearningParams {
+            window: 3,
+            eta: -1.0,
+            ..Default::default()
+        };
+        match GoalBabbling::new(p, vec![[-1.0, 1.0]], &[0.0], &[0.0, 0.0], vec![], 1) {
+            Err(BabbleError::Params(v)) => assert_eq!(v.len(), 2, "{v:?}"),
+            other => panic!("{other:?}"),
+        }
+        let p = LearningParams::default();
+        assert!(GoalBabbling::new(p.clone(), vec![], &[0.0], &[0.0, 0.0], vec![], 1).is_err());
+        assert!(GoalBabbling::new(
+            p,
+            vec![[-1.0, 1.0]],
+            &[0.0],
+            &[0.0, 0.0],
+            vec![vec![1.0]],
+            1
+        )
+        .is_err());
+    }
+
+    #[test]
+    fn clamp_handles_nan() {
+        let mut q = [5.0, f64::NAN, -9.0];
+        clamp_to_limits(&mut q, &[[-1.0, 1.0], [0.0, 2.0], [-3.0, 3.0]]);
+        assert_eq!(q, [1.0, 1.0, -3.0]);
+    }
+}

@@ -1,0 +1,24 @@
+//! babble's learning library: online inverse-kinematics learning by
+//! interest-driven Goal Babbling (thesis chapter 3 and Appendix .1).
+//!
+//! No IPC, no robot models and no I/O beyond (de)serialization live here; the
+//! daemon and the experiment runner wire these parts to a robot.
+//! Units: task space in metres, joint space in radians.
+
+pub mod babbling;
+pub mod grid;
+pub mod interest;
+pub mod llm;
+pub mod noise;
+pub mod params;
+pub mod path;
+pub mod persist;
+pub mod rng;
+pub mod selection;
+pub mod stats;
+pub mod weights;
+
+pub use babbling::{BabbleError, GoalBabbling, Limits, StepOutcome};
+pub use llm::Llm;
+pub use params::LearningParams;
+pub use selection::{GoalSelection, Selector, Signal};

@@ -1,0 +1,740 @@
+//! Local Linear Map: the inverse estimate Ĝ(x) (thesis Appendix .1, Eq. 1–5).
+//!
+//! Prototypes xp⁽ⁱ⁾ (metres) carry local linear models W⁽ⁱ⁾χᵢ + o⁽ⁱ⁾ (radians)
+//! with χᵢ = (x − xp⁽ⁱ⁾)/r, blended by normalised Gaussian responsibilities.
+//! New prototypes are inserted by the radius rule with value- and
+//! slope-preserving initialisation (Eq. 3), so insertion never makes the map
+//! jump. Prototype neighbourhood edges follow an Instantaneous Topological Map
+//! (Jockusch & Ritter 1999); prototypes are never moved (SPEC §3.1 choice).
+//!
+//! **Responsibility cut-off.** Responsibilities are computed relative to the
+//! nearest prototype, bᵢ ∝ exp(−(‖χᵢ‖² − ‖χ_min‖²)), which is the same
+//! normalised value and never underflows far outside the map. A uniform grid of
+//! cell side s = r·√(D²+T) (D = 2, T = 30) returns every prototype within s of
+//! the query; when the nearest prototype lies within D·r, every prototype left
+//! out has relative weight below e^(−T) ≈ 9·10⁻¹⁴, so the result matches the
+//! full sum far below 10⁻⁹ (tested). Otherwise the map falls back to the full
+//! sum. The per-sample cost therefore depends on local prototype density, not
+//! on the prototype count.
+
+use crate::grid::{Grid, MAX_DIM};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Relative log-weight beyond which a prototype is left out (see module doc).
+const CUTOFF_T: f64 = 30.0;
+/// Nearest-prototype distance, in radii, up to which the grid answer is exact.
+const GRID_REACH: f64 = 2.0;
+
+#[derive(Debug, Error, PartialEq)]
+pub enum LlmError {
+    #[error("expected a {what} of dimension {expected}, got {got}")]
+    Dimension {
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    },
+    #[error("non-finite value in {what}: {values:?}")]
+    NonFinite {
+        what: &'static str,
+        values: Vec<f64>,
+    },
+    #[error("invalid LLM parameter: {0}")]
+    Parameter(String),
+    #[error("inconsistent stored LLM: {0}")]
+    Corrupt(String),
+}
+
+/// Working memory for one evaluation; owned by the caller so that queries
+/// through `&Llm` allocate nothing once the buffers have grown.
+#[derive(Debug, Clone, Default)]
+pub struct Scratch {
+    cand: Vec<u32>,
+    idx: Vec<u32>,
+    chi: Vec<f64>,
+    b: Vec<f64>,
+    v: Vec<f64>,
+    nearest: Option<(u32, f64)>,
+    second: Option<(u32, f64)>,
+}
+
+/// Result of one training step, for logging and parameter sharing (OARBF).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrainOutcome {
+    /// Index of the prototype inserted at this sample, if any.
+    pub inserted: Option<usize>,
+    /// Whether the gradient step was applied (weight > 0).
+    pub updated: bool,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+struct LlmData {
+    n: usize,
+    m: usize,
+    radius: f64,
+    eta: f64,
+    protos: Vec<f64>,
+    offsets: Vec<f64>,
+    slopes: Vec<f64>,
+    edges: Vec<Vec<u32>>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(into = "LlmData", try_from = "LlmData")]
+pub struct Llm {
+    d: LlmData,
+    grid: Option<Grid>,
+    scratch: Scratch,
+}
+
+impl From<Llm> for LlmData {
+    fn from(l: Llm) -> Self {
+        l.d
+    }
+}
+
+impl TryFrom<LlmData> for Llm {
+    type Error = LlmError;
+    fn try_from(d: LlmData) -> Result<Self, LlmError> {
+        let p = d.edges.len();
+        let bad = |s: String| Err(LlmError::Corrupt(s));
+        if d.n == 0 || d.m == 0 || !(d.radius > 0.0) || !d.radius.is_finite() || !d.eta.is_finite()
+        {
+            return bad(format!("n={} m={} r={} eta={}", d.n, d.m, d.radius, d.eta));
+        }
+        if d.protos.len() != p * d.n
+            || d.offsets.len() != p * d.m
+            || d.slopes.len() != p * d.m * d.n
+        {
+            return bad(format!("array lengths do not match {p} prototypes"));
+        }
+        if d.edges.iter().flatten().any(|&j| j as usize >= p) {
+            return bad("edge to a missing prototype".into());
+        }
+        let mut l = Llm {
+            grid: None,
+            scratch: Scratch::default(),
+            d,
+        };
+        l.rebuild_index();
+        Ok(l)
+    }
+}
+
+impl PartialEq for Llm {
+    fn eq(&self, o: &Self) -> bool {
+        self.d == o.d
+    }
+}
+
+fn check_finite(what: &'static str, v: &[f64]) -> Result<(), LlmError> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(LlmError::NonFinite {
+            what,
+            values: v.to_vec(),
+        })
+    }
+}
+
+impl Llm {
+    /// A map with one prototype at x_home whose model is the constant q_home
+    /// (o⁽¹⁾ = q_home, W⁽¹⁾ = 0). `radius` r in metres, `eta` the learning rate.
+    pub fn new(x_home: &[f64], q_home: &[f64], radius: f64, eta: f64) -> Result<Self, LlmError> {
+        check_finite("x_home", x_home)?;
+        check_finite("q_home", q_home)?;
+        if x_home.is_empty() || q_home.is_empty() {
+            return Err(LlmError::Parameter("empty x_home or q_home".into()));
+        }
+        if !(radius > 0.0 && radius.is_finite()) {
+            return Err(LlmError::Parameter(format!(
+                "radius must be > 0 metres, got {radius}"
+            )));
+        }
+        if !(eta > 0.0 && eta.is_finite()) {
+            return Err(LlmError::Parameter(format!("eta must be > 0, got {eta}")));
+        }
+        let (n, m) = (x_home.len(), q_home.len());
+        let mut l = Llm {
+            d: LlmData {
+                n,
+                m,
+                radius,
+                eta,
+                protos: x_home.to_vec(),
+                offsets: q_home.to_vec(),
+                slopes: vec![0.0; m * n],
+                edges: vec![Vec::new()],
+            },
+            grid: None,
+            scratch: Scratch::default(),
+        };
+        l.rebuild_index();
+        Ok(l)
+    }
+
+    fn rebuild_index(&mut self) {
+        let n = self.d.n;
+        self.grid = (n <= MAX_DIM).then(|| {
+            let mut g = Grid::new(
+                n,
+                self.d.radius * (GRID_REACH * GRID_REACH + CUTOFF_T).sqrt(),
+            );
+            for i in 0..self.len() {
+                g.insert(&self.d.protos[i * n..(i + 1) * n], i as u32);
+            }
+            g
+        });
+    }
+
+    pub fn input_dim(&self) -> usize {
+        self.d.n
+    }
+    pub fn output_dim(&self) -> usize {
+        self.d.m
+    }
+    pub fn radius(&self) -> f64 {
+        self.d.radius
+    }
+    pub fn eta(&self) -> f64 {
+        self.d.eta
+    }
+    /// Number of prototypes.
+    pub fn len(&self) -> usize {
+        self.d.edges.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    pub fn prototype(&self, i: usize) -> &[f64] {
+        &self.d.protos[i * self.d.n..(i + 1) * self.d.n]
+    }
+    pub fn offset(&self, i: usize) -> &[f64] {
+        &self.d.offsets[i * self.d.m..(i + 1) * self.d.m]
+    }
+    /// W⁽ⁱ⁾, row-major m×n.
+    pub fn slope(&self, i: usize) -> &[f64] {
+        let s = self.d.m * self.d.n;
+        &self.d.slopes[i * s..(i + 1) * s]
+    }
+    /// ITM neighbours of prototype i.
+    pub fn neighbours(&self, i: usize) -> &[u32] {
+        &self.d.edges[i]
+    }
+    pub fn edge_count(&self) -> usize {
+        self.d.edges.iter().map(Vec::len).sum::<usize>() / 2
+    }
+
+    fn check_x(&self, x: &[f64]) -> Result<(), LlmError> {
+        if x.len() != self.d.n {
+            return Err(LlmError::Dimension {
+                what: "task-space position",
+                expected: self.d.n,
+                got: x.len(),
+            });
+        }
+        check_finite("task-space position", x)
+    }
+
+    /// Fills `s` with the prototypes that matter at x: indices, χᵢ, and
+    /// normalised responsibilities bᵢ (Eq. 2). `full` forces the full sum.
+    fn gather(&self, x: &[f64], s: &mut Scratch, full: bool) {
+        let n = self.d.n;
+        let inv_r = 1.0 / self.d.radius;
+        s.cand.clear();
+        let mut use_grid = false;
+        if let (Some(g), false) = (&self.grid, full) {
+            g.neighbourhood(x, &mut s.cand);
+            use_grid = true;
+        }
+        loop {
+            s.idx.clear();
+            s.chi.clear();
+            s.b.clear();
+            s.nearest = None;
+            s.second = None;
+            let count = if use_grid { s.cand.len() } else { self.len() };
+            for c in 0..count {
+                let i = if use_grid { s.cand[c] } else { c as u32 };
+                let p = &self.d.protos[i as usize * n..(i as usize + 1) * n];
+                let mut d2 = 0.0;
+                for k in 0..n {
+                    let chi = (x[k] - p[k]) * inv_r;
+                    s.chi.push(chi);
+                    d2 += chi * chi;
+                }
+                s.idx.push(i);
+                s.b.push(d2); // squared χ norm for now
+                match s.nearest {
+                    Some((_, dn)) if d2 >= dn => {
+                        if s.second.is_none_or(|(_, ds)| d2 < ds) {
+                            s.second = Some((i, d2));
+                        }
+                    }
+                    _ => {
+                        s.second = s.nearest;
+                        s.nearest = Some((i, d2));
+                    }
+                }
+            }
+            // The grid answer is exact only when the nearest prototype is close
+            // enough that everything outside the 3ⁿ cells is negligible.
+            let ok = !use_grid
+                || s.nearest
+                    .is_some_and(|(_, d2)| d2 <= GRID_REACH * GRID_REACH);
+            if ok {
+                break;
+            }
+            use_grid = false;
+        }
+        let d2min = s.nearest.map_or(0.0, |(_, d)| d);
+        let mut total = 0.0;
+        for b in s.b.iter_mut() {
+            *b = (-(*b - d2min)).exp();
+            total += *b;
+        }
+        let inv = 1.0 / total;
+        for b in s.b.iter_mut() {
+            *b *= inv;
+        }
+        // Second-nearest must be exact for the ITM edge rule; the grid only
+        // guarantees points within one cell side.
+        if use_grid {
+            let cell = self.grid.as_ref().map_or(0.0, Grid::cell) * inv_r;
+            if s.second.is_none_or(|(_, d2)| d2 > cell * cell) && self.len() > 1 {
+                s.second = None;
+                for i in 0..self.len() as u32 {
+                    if Some(i) == s.nearest.map(|n| n.0) {
+                        continue;
+                    }
+                    let d2 = self.chi2(x, i as usize);
+                    if s.second.is_none_or(|(_, ds)| d2 < ds) {
+                        s.second = Some((i, d2));
+                    }
+                }
+            }
+        }
+    }
+
+    fn chi2(&self, x: &[f64], i: usize) -> f64 {
+        let p = self.prototype(i);
+        x.iter()
+            .zip(p)
+            .map(|(a, b)| ((a - b) / self.d.radius).powi(2))
+            .sum()
+    }
+
+    /// Local model values vᵢ = W⁽ⁱ⁾χᵢ + o⁽ⁱ⁾ for the gathered prototypes, and
+    /// Ĝ(x) = Σ bᵢ vᵢ into `out` (Eq. 2).
+    fn blend(&self, s: &mut Scratch, out: &mut [f64]) {
+        let (n, m) = (self.d.n, self.d.m);
+        out.fill(0.0);
+        s.v.clear();
+        for (j, &i) in s.idx.iter().enumerate() {
+            let i = i as usize;
+            let chi = &s.chi[j * n..(j + 1) * n];
+            let w = &self.d.slopes[i * m * n..(i + 1) * m * n];
+            let o = &self.d.offsets[i * m..(i + 1) * m];
+            let b = s.b[j];
+            for a in 0..m {
+                let row = &w[a * n..(a + 1) * n];
+                let mut v = o[a];
+                for k in 0..n {
+                    v += row[k] * chi[k];
+                }
+                s.v.push(v);
+                out[a] += b * v;
+            }
+        }
+    }
+
+    /// Ĝ(x), Eq. 2, into `out` (radians). Allocates nothing once `s` has grown.
+    pub fn predict_into(
+        &self,
+        x: &[f64],
+        out: &mut [f64],
+        s: &mut Scratch,
+    ) -> Result<(), LlmError> {
+        self.check_x(x)?;
+        if out.len() != self.d.m {
+            return Err(LlmError::Dimension {
+                what: "output buffer",
+                expected: self.d.m,
+                got: out.len(),
+            });
+        }
+        self.gather(x, s, false);
+        self.blend(s, out);
+        Ok(())
+    }
+
+    /// Ĝ(x), Eq. 2 (convenience; allocates).
+    pub fn predict(&self, x: &[f64]) -> Result<Vec<f64>, LlmError> {
+        let mut out = vec![0.0; self.d.m];
+        self.predict_into(x, &mut out, &mut Scratch::default())?;
+        Ok(out)
+    }
+
+    /// Ĝ(x) by the full sum over all prototypes (reference for the cut-off).
+    pub fn predict_full(&self, x: &[f64]) -> Result<Vec<f64>, LlmError> {
+        self.check_x(x)?;
+        let mut s = Scratch::default();
+        let mut out = vec![0.0; self.d.m];
+        self.gather(x, &mut s, true);
+        self.blend(&mut s, &mut out);
+        Ok(out)
+    }
+
+    /// Ĝ(x) and r·∂Ĝ/∂x (m×n row-major) at x. With vᵢ = W⁽ⁱ⁾χᵢ + o⁽ⁱ⁾ and
+    /// χ̄ = Σ bⱼχⱼ: r·J = Σ bᵢW⁽ⁱ⁾ − 2 Σ bᵢ vᵢ (χᵢ − χ̄)ᵀ.
+    pub fn value_and_scaled_slope(&self, x: &[f64]) -> Result<(Vec<f64>, Vec<f64>), LlmError> {
+        self.check_x(x)?;
+        let mut s = Scratch::default();
+        let mut g = vec![0.0; self.d.m];
+        let mut j = vec![0.0; self.d.m * self.d.n];
+        self.gather(x, &mut s, false);
+        self.blend(&mut s, &mut g);
+        self.scaled_slope(&s, &mut j);
+        Ok((g, j))
+    }
+
+    fn scaled_slope(&self, s: &Scratch, j: &mut [f64]) {
+        let (n, m) = (self.d.n, self.d.m);
+        let mut chibar = [0.0f64; 16];
+        let mut chibar_v = vec![0.0; if n > 16 { n } else { 0 }];
+        let chibar: &mut [f64] = if n <= 16 {
+            &mut chibar[..n]
+        } else {
+            &mut chibar_v
+        };
+        for (jj, &b) in s.b.iter().enumerate() {
+            for k in 0..n {
+                chibar[k] += b * s.chi[jj * n + k];
+            }
+        }
+        j.fill(0.0);
+        for (jj, &i) in s.idx.iter().enumerate() {
+            let i = i as usize;
+            let b = s.b[jj];
+            let w = &self.d.slopes[i * m * n..(i + 1) * m * n];
+            for a in 0..m {
+                let v = s.v[jj * m + a];
+                for k in 0..n {
+                    j[a * n + k] += b * (w[a * n + k] - 2.0 * v * (s.chi[jj * n + k] - chibar[k]));
+                }
+            }
+        }
+    }
+
+    /// One online training step on sample (x⁺, q⁺, w) (Eq. 3–5):
+    /// radius-rule insertion, ITM edge update, and one gradient step
+    /// θ ← θ − η ∂Eₜ/∂θ on Eₜ = ½ w ‖q⁺ − Ĝ(x⁺)‖² (the ½ is the usual LLM
+    /// convention, it only rescales η): o⁽ⁱ⁾ += η w bᵢ e, W⁽ⁱ⁾ += η w bᵢ e χᵢᵀ.
+    /// A sample with w ≤ 0 carries no information and changes nothing.
+    pub fn train(&mut self, x: &[f64], q: &[f64], w: f64) -> Result<TrainOutcome, LlmError> {
+        self.check_x(x)?;
+        if q.len() != self.d.m {
+            return Err(LlmError::Dimension {
+                what: "joint configuration",
+                expected: self.d.m,
+                got: q.len(),
+            });
+        }
+        check_finite("joint configuration", q)?;
+        if !w.is_finite() {
+            return Err(LlmError::NonFinite {
+                what: "sample weight",
+                values: vec![w],
+            });
+        }
+        if w <= 0.0 {
+            return Ok(TrainOutcome {
+                inserted: None,
+                updated: false,
+            });
+        }
+        let mut s = std::mem::take(&mut self.scratch);
+        let (n, m) = (self.d.n, self.d.m);
+        let mut g = [0.0f64; 32];
+        let mut gv = vec![0.0; if m > 32 { m } else { 0 }];
+        let g: &mut [f64] = if m <= 32 { &mut g[..m] } else { &mut gv };
+
+        self.gather(x, &mut s, false);
+        let mut inserted = None;
+        let nearest_d2 = s.nearest.map_or(f64::INFINITY, |(_, d)| d);
+        if nearest_d2 >= 1.0 {
+            // Eq. 3: o = Ĝ(x_new), W = r·∂Ĝ/∂x at x_new.
+            self.blend(&mut s, g);
+            let mut j = vec![0.0; m * n];
+            self.scaled_slope(&s, &mut j);
+            let id = self.len();
+            self.d.protos.extend_from_slice(x);
+            self.d.offsets.extend_from_slice(g);
+            self.d.slopes.extend_from_slice(&j);
+            self.d.edges.push(Vec::new());
+            if let Some((near, _)) = s.nearest {
+                self.connect(id as u32, near);
+            }
+            if let Some(grid) = &mut self.grid {
+                grid.insert(x, id as u32);
+            }
+            inserted = Some(id);
+            self.gather(x, &mut s, false);
+        } else {
+            self.itm_update(&s);
+        }
+        self.blend(&mut s, g);
+        let eta_w = self.d.eta * w;
+        for (jj, &i) in s.idx.iter().enumerate() {
+            let i = i as usize;
+            let k = eta_w * s.b[jj];
+            if k < 1e-300 {
+                continue;
+            }
+            for a in 0..m {
+                let e = k * (q[a] - g[a]);
+                self.d.offsets[i * m + a] += e;
+                let row = &mut self.d.slopes[(i * m + a) * n..(i * m + a + 1) * n];
+                for kk in 0..n {
+                    row[kk] += e * s.chi[jj * n + kk];
+                }
+            }
+        }
+        self.scratch = s;
+        Ok(TrainOutcome {
+            inserted,
+            updated: true,
+        })
+    }
+
+    fn connect(&mut self, a: u32, b: u32) {
+        if a == b || self.d.edges[a as usize].contains(&b) {
+            return;
+        }
+        self.d.edges[a as usize].push(b);
+        self.d.edges[b as usize].push(a);
+    }
+
+    fn disconnect(&mut self, a: u32, b: u32) {
+        self.d.edges[a as usize].retain(|&x| x != b);
+        self.d.edges[b as usize].retain(|&x| x != a);
+    }
+
+    /// ITM edge adaptation: connect the nearest and second-nearest prototype;
+    /// drop each edge (nearest, k) whose Thales sphere contains the second.
+    fn itm_update(&mut self, s: &Scratch) {
+        let (Some((nn, _)), Some((ss, _))) = (s.nearest, s.second) else {
+            return;
+        };
+        self.connect(nn, ss);
+        let n = self.d.n;
+        let pn = nn as usize * n;
+        let ps = ss as usize * n;
+        let mut k = 0;
+        while k < self.d.edges[nn as usize].len() {
+            let other = self.d.edges[nn as usize][k];
+            if other != ss {
+                let po = other as usize * n;
+                let dot: f64 = (0..n)
+                    .map(|d| {
+                        (self.d.protos[pn + d] - self.d.protos[ps + d])
+                            * (self.d.protos[po + d] - self.d.protos[ps + d])
+                    })
+                    .sum();
+                if dot < 0.0 {
+                    self.disconnect(nn, other);
+                    continue;
+                }
+            }
+            k += 1;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn close(a: &[f64], b: &[f64], tol: f64) -> bool {
+        a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol)
+    }
+
+    #[test]
+    fn starts_constant_at_home() {
+        let l = Llm::new(&[0.5, 0.2], &[0.1, -0.2, 0.3], 0.1, 0.1).unwrap();
+        assert_eq!(l.predict(&[0.9, -3.0]).unwrap(), vec![0.1, -0.2, 0.3]);
+        assert_eq!(l.len(), 1);
+    }
+
+    /// Hand-computed: two prototypes at x=0 and x=r (1-D), offsets 0 and 1,
+    /// slopes 0. At x = r/2 both responsibilities are ½ → Ĝ = 0.5. At x = 0:
+    /// b₂ = e⁻¹/(1+e⁻¹) → Ĝ = 1/(1+e).
+    #[test]
+    fn two_prototype_blend_hand_computed() {
+        let r = 0.1;
+        let mut l = Llm::new(&[0.0], &[0.0], r, 0.1).unwrap();
+        l.d.protos.push(r);
+        l.d.offsets.push(1.0);
+        l.d.slopes.push(0.0);
+        l.d.edges.push(vec![]);
+        l.rebuild_index();
+        assert!((l.predict(&[r / 2.0]).unwrap()[0] - 0.5).abs() < 1e-15);
+        let e = std::f64::consts::E;
+        assert!((l.predict(&[0.0]).unwrap()[0] - 1.0 / (1.0 + e)).abs() < 1e-15);
+    }
+
+    /// Hand-computed gradient step: one prototype, W = 0, o = 0, x on the
+    /// prototype (χ = 0): Ĝ = 0, e = q; o += η w e = 0.1·0.5·2 = 0.1.
+    #[test]
+    fn gradient_step_hand_computed() {
+        let mut l = Llm::new(&[0.0, 0.0], &[0.0], 0.1, 0.1).unwrap();
+        let out = l.train(&[0.0, 0.0], &[2.0], 0.5).unwrap();
+        assert_eq!(out.inserted, None);
+        assert!((l.offset(0)[0] - 0.1).abs() < 1e-15);
+        // Off-centre sample within r: χ = (0.5, 0), b = 1, Ĝ = 0.1, e = 0.9:
+        // o += 0.1·1·0.9 = 0.09, W₀₀ += 0.09·0.5 = 0.045.
+        l.train(&[0.05, 0.0], &[1.0], 1.0).unwrap();
+        assert!((l.offset(0)[0] - 0.19).abs() < 1e-15);
+        assert!((l.slope(0)[0] - 0.045).abs() < 1e-15);
+        assert_eq!(l.slope(0)[1], 0.0);
+    }
+
+    #[test]
+    fn zero_weight_changes_nothing_and_bad_input_is_an_error() {
+        let mut l = Llm::new(&[0.0, 0.0], &[0.0], 0.1, 0.1).unwrap();
+        let before = l.clone();
+        l.train(&[5.0, 0.0], &[1.0], 0.0).unwrap();
+        assert_eq!(l, before);
+        assert!(matches!(
+            l.train(&[f64::NAN, 0.0], &[1.0], 1.0),
+            Err(LlmError::NonFinite { .. })
+        ));
+        assert!(matches!(
+            l.train(&[0.0], &[1.0], 1.0),
+            Err(LlmError::Dimension { .. })
+        ));
+        assert!(matches!(
+            l.train(&[0.0, 0.0], &[1.0, 2.0], 1.0),
+            Err(LlmError::Dimension { .. })
+        ));
+        assert!(matches!(
+            l.train(&[0.0, 0.0], &[1.0], f64::INFINITY),
+            Err(LlmError::NonFinite { .. })
+        ));
+        assert!(l.predict(&[0.0, f64::INFINITY]).is_err());
+        assert!(Llm::new(&[0.0], &[0.0], 0.0, 0.1).is_err());
+        assert_eq!(l, before);
+    }
+
+    #[test]
+    fn radius_rule_and_itm_edges() {
+        let mut l = Llm::new(&[0.0, 0.0], &[0.0], 0.1, 0.1).unwrap();
+        assert_eq!(l.train(&[0.09, 0.0], &[0.0], 1.0).unwrap().inserted, None);
+        assert_eq!(l.train(&[0.1, 0.0], &[0.0], 1.0).unwrap().inserted, Some(1));
+        assert_eq!(l.neighbours(1), &[0]);
+        assert_eq!(l.train(&[0.2, 0.0], &[0.0], 1.0).unwrap().inserted, Some(2));
+        // A sample between 0 and 1 connects them (already), between 1 and 2 too.
+        l.train(&[0.05, 0.001], &[0.0], 1.0).unwrap();
+        assert!(l.neighbours(0).contains(&1));
+        assert_eq!(l.edge_count(), 2);
+    }
+
+    /// Trains a 2-D → 3-D map on a smooth function to get a non-trivial map.
+    fn trained(seed: u64, samples: usize) -> Llm {
+        let mut rng = crate::rng::Rng::seed(seed);
+        let mut l = Llm::new(&[0.0, 0.0], &[0.0, 0.0, 0.0], 0.1, 0.3).unwrap();
+        for _ in 0..samples {
+            let x = [rng.uniform() * 2.0 - 1.0, rng.uniform() * 2.0 - 1.0];
+            let q = [x[0].sin(), x[1] * x[0], (x[1] * 2.0).cos()];
+            l.train(&x, &q, 0.2 + rng.uniform()).unwrap();
+        }
+        l
+    }
+
+    #[test]
+    fn cutoff_matches_full_sum() {
+        let l = trained(1, 20_000);
+        assert!(l.len() > 100, "only {} prototypes", l.len());
+        let mut rng = crate::rng::Rng::seed(9);
+        let mut s = Scratch::default();
+        let mut out = [0.0; 3];
+        for _ in 0..2000 {
+            // Inside, near the border and far outside the map.
+            let sc = [1.0, 1.3, 4.0][rng.below(3)];
+            let x = [
+                (rng.uniform() * 2.0 - 1.0) * sc,
+                (rng.uniform() * 2.0 - 1.0) * sc,
+            ];
+            l.predict_into(&x, &mut out, &mut s).unwrap();
+            let full = l.predict_full(&x).unwrap();
+            assert!(close(&out, &full, 1e-9), "{x:?}: {out:?} vs {full:?}");
+        }
+    }
+
+    #[test]
+    fn scaled_slope_matches_finite_differences() {
+        let l = trained(2, 3000);
+        let x = [0.13, -0.27];
+        let (_, j) = l.value_and_scaled_slope(&x).unwrap();
+        let h = 1e-6;
+        for k in 0..2 {
+            let mut xp = x;
+            let mut xm = x;
+            xp[k] += h;
+            xm[k] -= h;
+            let gp = l.predict_full(&xp).unwrap();
+            let gm = l.predict_full(&xm).unwrap();
+            for a in 0..3 {
+                let fd = l.radius() * (gp[a] - gm[a]) / (2.0 * h);
+                assert!(
+                    (j[a * 2 + k] - fd).abs() < 1e-6,
+                    "a{a} k{k}: {} vs {fd}",
+                    j[a * 2 + k]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn serde_round_trip_rebuilds_index() {
+        let l = trained(3, 2000);
+        let bytes = bincode::serde::encode_to_vec(&l, bincode::config::standard()).unwrap();
+        let (back, _): (Llm, usize) =
+            bincode::serde::decode_from_slice(&bytes, bincode::config::standard()).unwrap();
+        assert_eq!(back, l);
+        let x = [0.3, 0.4];
+        assert_eq!(back.predict(&x).unwrap(), l.predict(&x).unwrap());
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// Insertion keeps Ĝ(x_new) unchanged (to 1e-12) and its slope too, so
+        /// Ĝ stays continuous nearby: the change there is second order.
+        #[test]
+        fn insertion_does_not_jump(seed in 0u64..1000, px in -1.5f64..1.5, py in -1.5f64..1.5) {
+            let mut l = trained(seed, 300);
+            let x = [px, py];
+            let (before, slope_before) = l.value_and_scaled_slope(&x).unwrap();
+            let dir = [1e-3, -7e-4];
+            let near = |f: f64| [px + f * dir[0], py + f * dir[1]];
+            let before_near: Vec<_> = [1.0, 0.5].iter().map(|&f| l.predict_full(&near(f)).unwrap()).collect();
+            // Train with weight far below anything that could move the map.
+            let out = l.train(&x, &[0.0, 0.0, 0.0], 1e-200).unwrap();
+            let (after, slope_after) = l.value_and_scaled_slope(&x).unwrap();
+            if out.inserted.is_some() {
+                prop_assert!(close(&before, &after, 1e-12), "{:?} vs {:?}", before, after);
+                prop_assert!(close(&slope_before, &slope_after, 1e-9), "{:?} vs {:?}", slope_before, slope_after);
+                // Second order nearby: halving the offset quarters the change
+                // (a jump would not shrink, a kink would only halve).
+                let change = |k: usize, f: f64| -> f64 {
+                    let a = l.predict_full(&near(f)).unwrap();
+                    a.iter().zip(&before_near[k]).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max)
+                };
+                let (c1, c2) = (change(0, 1.0), change(1, 0.5));
+                prop_assert!(c2 <= 0.3 * c1 + 1e-11, "change {} at δ, {} at δ/2", c1, c2);
+            }
+        }
+    }
+}

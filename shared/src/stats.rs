@@ -1,0 +1,79 @@
+//! Statistics for results: RMSE, mean/std, Welch's t-test.
+
+use serde::{Deserialize, Serialize};
+use statrs::distribution::{ContinuousCDF, StudentsT};
+
+/// RMSE = sqrt(mean ‖eᵢ‖²) of distances eᵢ (metres); 0 for an empty set.
+pub fn rmse(errors: &[f64]) -> f64 {
+    if errors.is_empty() {
+        return 0.0;
+    }
+    (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt()
+}
+
+pub fn mean(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// Sample standard deviation (n − 1).
+pub fn std(v: &[f64]) -> f64 {
+    if v.len() < 2 {
+        return 0.0;
+    }
+    let m = mean(v);
+    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TTest {
+    pub t: f64,
+    /// Welch–Satterthwaite degrees of freedom.
+    pub df: f64,
+    /// Two-sided p-value.
+    pub p: f64,
+}
+
+/// Welch's unequal-variance t-test, t = (mean(a) − mean(b)) / √(sa²/na + sb²/nb).
+/// (The thesis's Eq. 3.6–3.7 use the pooled d.f. n₁ + n₂ − 2; Welch's is the
+/// safer choice when the variances differ, as they do here.)
+pub fn welch(a: &[f64], b: &[f64]) -> Option<TTest> {
+    if a.len() < 2 || b.len() < 2 {
+        return None;
+    }
+    let (na, nb) = (a.len() as f64, b.len() as f64);
+    let (va, vb) = (std(a).powi(2) / na, std(b).powi(2) / nb);
+    let se = (va + vb).sqrt();
+    if !(se > 0.0) {
+        return None;
+    }
+    let t = (mean(a) - mean(b)) / se;
+    let df = (va + vb).powi(2) / (va * va / (na - 1.0) + vb * vb / (nb - 1.0));
+    let dist = StudentsT::new(0.0, 1.0, df).ok()?;
+    let p = 2.0 * (1.0 - dist.cdf(t.abs()));
+    Some(TTest { t, df, p })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rmse_hand_computed() {
+        assert!((rmse(&[3.0, 4.0]) - 12.5f64.sqrt()).abs() < 1e-15);
+        assert_eq!(rmse(&[]), 0.0);
+    }
+
+    /// Reference values from R: t.test(c(1,2,3,4,5), c(2,4,6,8,10)) →
+    /// t = -1.8974, df = 5.8824, p-value = 0.1075.
+    #[test]
+    fn welch_matches_r() {
+        let r = welch(&[1.0, 2.0, 3.0, 4.0, 5.0], &[2.0, 4.0, 6.0, 8.0, 10.0]).unwrap();
+        assert!((r.t + 1.8974).abs() < 1e-4, "{r:?}");
+        assert!((r.df - 5.8824).abs() < 1e-4, "{r:?}");
+        assert!((r.p - 0.1075).abs() < 1e-4, "{r:?}");
+        assert!(welch(&[1.0, 1.0], &[1.0, 1.0]).is_none());
+    }
+}

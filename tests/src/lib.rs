@@ -1,0 +1,1 @@
+//! Process-level integration tests live in `tests/tests/`.
