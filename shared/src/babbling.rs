@@ -11,11 +11,17 @@
 //!     }
 //! }
 //! ```
+//!
+//! With [`TrialError::Performance`] the command after a path's last target is
+//! an *evaluation*: the noise-free Ĝ(gᵢ), executed once, whose observed
+//! distance to gᵢ becomes E(gᵢ). It is neither trained on nor counted as a
+//! sample, and the next sample's weight (Eq. 3.4) is taken against the last
+//! training sample, so offline and robot-in-the-loop runs stay identical.
 
 use crate::interest::GoalErrors;
 use crate::llm::{Llm, LlmError, Scratch};
 use crate::noise::ExplorationNoise;
-use crate::params::LearningParams;
+use crate::params::{LearningParams, TrialError};
 use crate::path;
 use crate::rng::Rng;
 use crate::selection::{GoalSelection, Selector};
@@ -40,13 +46,15 @@ pub enum BabbleError {
 /// Joint limits (radians), one [lo, hi] pair per joint.
 pub type Limits = Vec<[f64; 2]>;
 
-/// What one observed sample did.
+/// What one observation did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepOutcome {
+    /// The observation was a training sample (false: an evaluation).
+    pub sample: bool,
     pub weight: f64,
     pub inserted_prototype: Option<usize>,
-    /// The trial toward a goal ended at this sample (index, error in metres).
-    pub goal_reached: Option<(usize, f64)>,
+    /// A trial's error E(gᵢ) was recorded (goal index, metres).
+    pub goal_error: Option<(usize, f64)>,
     /// L samples have been taken since the last epoch end.
     pub epoch_done: bool,
 }
@@ -84,6 +92,10 @@ pub struct GoalBabbling {
     target: Vec<f64>,
     command: Vec<f64>,
     pending: bool,
+    /// Goal whose noise-free evaluation is due next (performance mode).
+    evaluate_goal: Option<usize>,
+    /// The pending command is that evaluation.
+    pending_evaluation: bool,
     replay: Vec<Sample>,
     samples: u64,
     samples_in_epoch: usize,
@@ -108,6 +120,8 @@ impl PartialEq for GoalBabbling {
             && self.samples == o.samples
             && self.epoch == o.epoch
             && self.command == o.command
+            && self.evaluate_goal == o.evaluate_goal
+            && self.pending_evaluation == o.pending_evaluation
     }
 }
 
@@ -202,6 +216,8 @@ impl GoalBabbling {
                 target: x_home.to_vec(),
                 command: q_home.to_vec(),
                 pending: false,
+                evaluate_goal: None,
+                pending_evaluation: false,
                 replay: Vec::with_capacity(params.samples_per_epoch),
                 samples: 0,
                 samples_in_epoch: 0,
@@ -264,6 +280,15 @@ impl GoalBabbling {
     /// Alg. 1 l. 5–9: the next exploratory command q⁺ₜ = Ĝ(x*ₜ) + Aₜx*ₜ + cₜ,
     /// clamped to the joint limits. Also returns the target x*ₜ.
     pub fn next_command(&mut self) -> &[f64] {
+        if let Some(g) = self.evaluate_goal {
+            self.llm
+                .predict_into(&self.goals[g], &mut self.command, &mut self.scratch)
+                .expect("goals are finite and of the task dimension");
+            clamp_to_limits(&mut self.command, &self.limits);
+            self.pending = true;
+            self.pending_evaluation = true;
+            return &self.command;
+        }
         if self.path_step >= self.path_len {
             let next = self
                 .selector
@@ -296,7 +321,13 @@ impl GoalBabbling {
         self.noise.step(&mut self.rng);
         clamp_to_limits(&mut self.command, &self.limits);
         self.pending = true;
+        self.pending_evaluation = false;
         &self.command
+    }
+
+    /// Whether the pending command is a noise-free evaluation of a goal.
+    pub fn pending_is_evaluation(&self) -> bool {
+        self.pending && self.pending_evaluation
     }
 
     /// The pending (or last) command q⁺ₜ (radians).
@@ -323,6 +354,19 @@ impl GoalBabbling {
             .into());
         }
         self.pending = false;
+        if self.pending_evaluation {
+            self.pending_evaluation = false;
+            let g = self.evaluate_goal.take().expect("evaluation pending");
+            let e = dist(x_obs, &self.goals[g]);
+            self.errors.record(g, e);
+            return Ok(StepOutcome {
+                sample: false,
+                weight: 0.0,
+                inserted_prototype: None,
+                goal_error: Some((g, e)),
+                epoch_done: false,
+            });
+        }
         let w = gb_weight(
             &self.target,
             &self.prev_target,
@@ -330,6 +374,7 @@ impl GoalBabbling {
             &self.prev_obs,
             &self.command,
             &self.prev_q,
+            self.params.w_eff_max,
         );
         let out = self.llm.train(x_obs, &self.command, w)?;
         if self.params.replay && w > 0.0 {
@@ -339,12 +384,17 @@ impl GoalBabbling {
                 w,
             });
         }
-        let mut goal_reached = None;
+        let mut goal_error = None;
         if self.path_step >= self.path_len {
-            let e = dist(x_obs, &self.goals[self.path_goal]);
-            self.errors.record(self.path_goal, e);
             self.current_goal = Some(self.path_goal);
-            goal_reached = Some((self.path_goal, e));
+            match self.params.trial_error {
+                TrialError::Exploratory => {
+                    let e = dist(x_obs, &self.goals[self.path_goal]);
+                    self.errors.record(self.path_goal, e);
+                    goal_error = Some((self.path_goal, e));
+                }
+                TrialError::Performance => self.evaluate_goal = Some(self.path_goal),
+            }
         }
         self.prev_target.copy_from_slice(&self.target);
         self.prev_obs.copy_from_slice(x_obs);
@@ -353,9 +403,10 @@ impl GoalBabbling {
         self.samples_in_epoch += 1;
         let epoch_done = self.samples_in_epoch >= self.params.samples_per_epoch;
         Ok(StepOutcome {
+            sample: true,
             weight: w,
             inserted_prototype: out.inserted,
-            goal_reached,
+            goal_error,
             epoch_done,
         })
     }
@@ -428,6 +479,8 @@ mod tests {
         gb
     }
 
+    use crate::params::TrialError;
+
     fn run(gb: &mut GoalBabbling, epochs: usize) -> f64 {
         let mut last = 0.0;
         for _ in 0..epochs {
@@ -454,19 +507,24 @@ mod tests {
 
     #[test]
     fn learns_a_two_link_arm() {
-        for signal in [Signal::Interest, Signal::Random] {
+        for (signal, te) in [
+            (Signal::Interest, TrialError::Performance),
+            (Signal::Interest, TrialError::Exploratory),
+            (Signal::Random, TrialError::Performance),
+        ] {
             let mut gb = setup(signal, true);
+            gb.params.trial_error = te;
             let before: Vec<f64> = gb
                 .goals()
                 .iter()
                 .map(|g| dist(&fk(&gb.estimate(g).unwrap()), g))
                 .collect();
-            let after = run(&mut gb, 60);
+            let after = run(&mut gb, 100);
             assert!(
                 after < 0.2 * crate::stats::rmse(&before),
                 "{signal}: {after} vs {before:?}"
             );
-            assert!(after < 0.01, "{signal}: RMSE {after} m");
+            assert!(after < 0.01, "{signal} {te:?}: RMSE {after} m");
         }
     }
 
@@ -480,6 +538,32 @@ mod tests {
         a.next_command();
         assert!(a.observe(&[f64::NAN, 0.0]).is_err());
         assert!(a.end_epoch(&[0.0]).is_err());
+    }
+
+    #[test]
+    fn evaluations_follow_paths_and_are_not_samples() {
+        let mut gb = setup(Signal::Interest, false);
+        let steps = gb.params.steps_per_goal;
+        for trial in 0..6 {
+            for k in 0..steps {
+                let q = gb.next_command().to_vec();
+                assert!(!gb.pending_is_evaluation());
+                let out = gb.observe(&fk(&q)).unwrap();
+                assert!(out.sample && out.goal_error.is_none(), "trial {trial} step {k}");
+            }
+            let q = gb.next_command().to_vec();
+            assert!(gb.pending_is_evaluation());
+            let goal = gb.path_goal;
+            // The evaluation command is the noise-free, clamped estimate.
+            assert_eq!(q, gb.estimate(&gb.goals()[goal].clone()).unwrap());
+            let before = gb.llm().clone();
+            let out = gb.observe(&fk(&q)).unwrap();
+            assert!(!out.sample);
+            assert_eq!(out.goal_error.unwrap().0, goal);
+            assert_eq!(gb.errors().latest(goal), Some(out.goal_error.unwrap().1));
+            assert!(*gb.llm() == before, "evaluations must not train");
+        }
+        assert_eq!(gb.samples(), 6 * steps as u64);
     }
 
     #[test]

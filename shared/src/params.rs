@@ -3,6 +3,29 @@
 use crate::selection::Signal;
 use serde::{Deserialize, Serialize};
 
+/// How E(gᵢ) is measured after a trial toward gᵢ (SPEC §3.3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TrialError {
+    /// Distance of the last exploratory (noisy) sample of the path to gᵢ.
+    Exploratory,
+    /// Performance error: after the path, the noise-free estimate Ĝ(gᵢ) is
+    /// executed once (not trained on, not counted as a sample) and its
+    /// distance to gᵢ recorded — as the TU Braunschweig reference `pygb` does.
+    Performance,
+}
+
+impl TrialError {
+    pub fn name(self) -> &'static str {
+        match self {
+            TrialError::Exploratory => "exploratory",
+            TrialError::Performance => "performance",
+        }
+    }
+    pub fn parse(s: &str) -> Option<Self> {
+        [TrialError::Exploratory, TrialError::Performance].into_iter().find(|t| t.name() == s)
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LearningParams {
     /// η, learning rate of the LLM gradient step (Eq. 3.5).
@@ -32,6 +55,11 @@ pub struct LearningParams {
     /// Replay passes over the epoch's buffer.
     pub replay_passes: usize,
     pub signal: Signal,
+    /// How a trial's error E(gᵢ) is measured.
+    pub trial_error: TrialError,
+    /// Upper bound on wᵉᶠᶠ (m/rad); `None` = unbounded as in Eq. 3.4.
+    /// The reference implementation `pygb` uses 1.
+    pub w_eff_max: Option<f64>,
 }
 
 impl Default for LearningParams {
@@ -51,6 +79,8 @@ impl Default for LearningParams {
             replay: false,
             replay_passes: 1,
             signal: Signal::Interest,
+            trial_error: TrialError::Performance,
+            w_eff_max: None,
         }
     }
 }
@@ -88,6 +118,11 @@ impl LearningParams {
         if let Some(s) = self.step_length {
             if !(s > 0.0 && s.is_finite()) {
                 p.push(format!("step_length = {s}: must be a finite number > 0"));
+            }
+        }
+        if let Some(w) = self.w_eff_max {
+            if !(w > 0.0 && w.is_finite()) {
+                p.push(format!("w_eff_max = {w}: must be a finite number > 0"));
             }
         }
         if self.samples_per_epoch == 0 {

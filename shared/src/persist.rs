@@ -128,7 +128,7 @@ mod tests {
             3,
         )
         .unwrap();
-        for i in 0..200 {
+        for i in 0..240 {
             let q = gb.next_command().to_vec();
             if gb.observe(&fk(&q)).unwrap().epoch_done {
                 let errs = vec![0.01 * i as f64; gb.goals().len()];

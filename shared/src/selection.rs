@@ -13,7 +13,7 @@ pub trait GoalSelection {
     fn select(&mut self, errors: &GoalErrors, current: Option<usize>, rng: &mut Rng) -> usize;
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum Signal {
     /// Original Goal Babbling: uniform over the goals.
     Random,

@@ -1,1 +1,107 @@
-fn main() {}
+use anyhow::{bail, Context, Result};
+use babble::Signal;
+use babble_sim::experiment::{format_report, run_experiment};
+use babble_sim::scenario::Scenario;
+use clap::{Parser, Subcommand};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(name = "babble-sim", version, about = "babble's robot simulator and offline experiment runner")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run goal-selection signals on a scenario, many runs each, and print a
+    /// table like the thesis's Table 3.4.1 with Welch t-tests.
+    Experiment {
+        /// Scenario file (TOML), e.g. sim/scenarios/planar10.toml
+        #[arg(long)]
+        scenario: PathBuf,
+        /// Comma-separated signals: random, interest, competence, progress,
+        /// interest-competence, interest-progress, probabilistic. The first is
+        /// t-tested against each other one.
+        #[arg(long, default_value = "interest,random,competence,progress")]
+        signals: String,
+        #[arg(long, default_value_t = 20)]
+        runs: usize,
+        #[arg(long, default_value_t = 500)]
+        epochs: usize,
+        /// Write the full report as JSON here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// No progress bar even on a terminal.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Validate a scenario file and print what it resolves to.
+    Check {
+        #[arg(long)]
+        scenario: PathBuf,
+    },
+}
+
+fn main() -> Result<()> {
+    tracing_subscriber::fmt().with_writer(std::io::stderr).with_env_filter(tracing_subscriber::EnvFilter::from_default_env()).init();
+    let cli = Cli::parse();
+    match cli.cmd {
+        Cmd::Experiment {
+            scenario,
+            signals,
+            runs,
+            epochs,
+            json,
+            threads,
+            quiet,
+        } => {
+            let sc = Scenario::load(&scenario)?;
+            let signals: Vec<Signal> = signals
+                .split(',')
+                .map(|s| s.trim().parse::<Signal>())
+                .collect::<Result<_, _>>()
+                .map_err(anyhow::Error::msg)
+                .context("--signals")?;
+            if signals.is_empty() || runs == 0 || epochs == 0 {
+                bail!("--signals, --runs and --epochs must not be empty or zero");
+            }
+            let mut seen = std::collections::HashSet::new();
+            if let Some(d) = signals.iter().find(|s| !seen.insert(**s)) {
+                bail!("--signals names '{d}' twice");
+            }
+            if let Some(t) = threads {
+                rayon::ThreadPoolBuilder::new().num_threads(t.max(1)).build_global()?;
+            }
+            if sc.home_added {
+                eprintln!("note: x_home {:?} is not among goals.train; added it as a training goal", sc.x_home);
+            }
+            let report = run_experiment(&sc, &signals, runs, epochs, !quiet && std::io::stderr().is_terminal());
+            print!("{}", format_report(&report));
+            if let Some(path) = json {
+                let text = serde_json::to_string_pretty(&report)?;
+                std::fs::write(&path, text + "\n").with_context(|| format!("writing {}", path.display()))?;
+                eprintln!("wrote {}", path.display());
+            }
+        }
+        Cmd::Check { scenario } => {
+            let sc = Scenario::load(&scenario)?;
+            println!(
+                "{}: {} joints, {}-D task space, {} training goals{}, {} test goals, x_home = {:?}\nlearning: {:?}",
+                sc.name,
+                sc.robot.dof(),
+                sc.robot.dim(),
+                sc.train.len(),
+                if sc.home_added { " (x_home added)" } else { "" },
+                sc.test.len(),
+                sc.x_home,
+                sc.learning
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,267 @@
+//! Offline experiment runner (Tables 3.4.1, 3.4.3, .3.1/.3.2): many runs of
+//! interest-driven Goal Babbling against the scenario's robot model, one
+//! deterministic seed per (signal, run), all cores.
+
+use crate::scenario::Scenario;
+use babble::rng::Rng;
+use babble::stats::{self, TTest};
+use babble::{GoalBabbling, Signal};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+/// Result of one run.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    pub val_rmse: f64,
+    pub test_rmse: f64,
+    pub curve_val: Vec<f64>,
+    pub curve_test: Vec<f64>,
+    pub prototypes: usize,
+    /// How often each training goal was selected (trials).
+    pub selections: Vec<u64>,
+    /// Final true error per training goal (metres).
+    pub goal_errors: Vec<f64>,
+}
+
+/// Seed of one (signal, run): depends on the scenario seed, the signal and the
+/// run index only, so adding signals to a command does not change the others.
+pub fn run_seed(scenario_seed: u64, signal: Signal, run: usize) -> u64 {
+    let sig = Signal::ALL.iter().position(|&s| s == signal).unwrap() as u64;
+    Rng::derive(scenario_seed, &[sig, run as u64]).next_u64()
+}
+
+fn errors_on(sc: &Scenario, gb: &GoalBabbling, goals: &[Vec<f64>], noise: Option<&mut Rng>) -> (Vec<f64>, Vec<f64>) {
+    // (true errors for reporting, observed errors for the learner)
+    let mut x = vec![0.0; sc.robot.dim()];
+    let mut truth = Vec::with_capacity(goals.len());
+    let mut observed = Vec::with_capacity(goals.len());
+    let mut noise = noise;
+    for g in goals {
+        let q = gb.estimate(g).expect("goals are validated");
+        sc.robot.fk(&q, &mut x);
+        truth.push(dist(&x, g));
+        if let Some(rng) = noise.as_deref_mut() {
+            let obs: Vec<f64> = x.iter().map(|v| v + sc.noise_m * rng.normal()).collect();
+            observed.push(dist(&obs, g));
+        } else {
+            observed.push(dist(&x, g));
+        }
+    }
+    (truth, observed)
+}
+
+fn dist(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+}
+
+/// One run: `epochs` epochs of L samples, validation and test after each.
+/// `tick` is called once per epoch (progress).
+pub fn run_one(sc: &Scenario, signal: Signal, run: usize, epochs: usize, tick: &(dyn Fn() + Sync)) -> RunResult {
+    let seed = run_seed(sc.seed, signal, run);
+    let mut params = sc.learning.clone();
+    params.signal = signal;
+    let (mut gb, _) = GoalBabbling::new(params, sc.robot.limits().to_vec(), &sc.home, &sc.x_home, sc.train.clone(), seed)
+        .expect("scenario was validated");
+    let mut obs_rng = Rng::derive(seed, &[0x0B5]);
+    let noisy = sc.noise_m > 0.0;
+    let mut x = vec![0.0; sc.robot.dim()];
+    let mut curve_val = Vec::with_capacity(epochs);
+    let mut curve_test = Vec::with_capacity(epochs);
+    let mut selections = vec![0u64; gb.goals().len()];
+    let mut goal_errors = Vec::new();
+    for _ in 0..epochs {
+        loop {
+            let q = gb.next_command();
+            sc.robot.fk(q, &mut x);
+            if noisy {
+                for v in x.iter_mut() {
+                    *v += sc.noise_m * obs_rng.normal();
+                }
+            }
+            let out = gb.observe(&x).expect("observations are finite");
+            if let Some((g, _)) = out.goal_error {
+                selections[g] += 1;
+            }
+            if out.epoch_done {
+                break;
+            }
+        }
+        let (val_true, val_obs) = errors_on(sc, &gb, gb.goals(), noisy.then_some(&mut obs_rng));
+        let (test_true, _) = errors_on(sc, &gb, &sc.test, None);
+        curve_val.push(stats::rmse(&val_true));
+        curve_test.push(stats::rmse(&test_true));
+        gb.end_epoch(&val_obs).expect("one error per goal");
+        goal_errors = val_true;
+        tick();
+    }
+    RunResult {
+        val_rmse: curve_val.last().copied().unwrap_or(f64::NAN),
+        test_rmse: curve_test.last().copied().unwrap_or(f64::NAN),
+        curve_val,
+        curve_test,
+        prototypes: gb.llm().len(),
+        selections,
+        goal_errors,
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct SignalSummary {
+    pub val_rmse_mean_m: f64,
+    pub val_rmse_std_m: f64,
+    pub test_rmse_mean_m: f64,
+    pub test_rmse_std_m: f64,
+    pub prototypes_mean: f64,
+    /// Final validation RMSE of every run, in run order.
+    pub runs_val_rmse_m: Vec<f64>,
+    /// Per-epoch mean over runs.
+    pub curve_val_rmse_m: Vec<f64>,
+    pub curve_test_rmse_m: Vec<f64>,
+    /// Mean number of trials per training goal over runs (goal order).
+    pub selections_mean: Vec<f64>,
+    /// Mean final error per training goal over runs (metres, goal order).
+    pub goal_errors_mean_m: Vec<f64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct TTestRow {
+    pub a: String,
+    pub b: String,
+    pub t: f64,
+    pub df: f64,
+    pub p: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    pub scenario: String,
+    pub runs: usize,
+    pub epochs: usize,
+    pub samples_per_epoch: usize,
+    pub train_goals: usize,
+    pub test_goals: usize,
+    pub signals: BTreeMap<String, SignalSummary>,
+    /// Signal order as requested (the JSON map is sorted by name).
+    pub signal_order: Vec<String>,
+    pub ttests: Vec<TTestRow>,
+    pub samples: u64,
+    pub wall_s: f64,
+    pub samples_per_second: f64,
+    pub threads: usize,
+}
+
+fn mean_curve(runs: &[RunResult], f: impl Fn(&RunResult) -> &Vec<f64>) -> Vec<f64> {
+    let len = runs.first().map_or(0, |r| f(r).len());
+    (0..len).map(|e| stats::mean(&runs.iter().map(|r| f(r)[e]).collect::<Vec<_>>())).collect()
+}
+
+pub fn run_experiment(sc: &Scenario, signals: &[Signal], runs: usize, epochs: usize, progress: bool) -> Report {
+    let start = Instant::now();
+    let jobs: Vec<(Signal, usize)> = signals.iter().flat_map(|&s| (0..runs).map(move |r| (s, r))).collect();
+    let bar = if progress {
+        ProgressBar::new((jobs.len() * epochs) as u64)
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} run-epochs ({per_sec}, eta {eta})")
+            .unwrap()
+            .progress_chars("=> "),
+    );
+    let tick = || bar.inc(1);
+    let results: Vec<RunResult> = jobs.par_iter().map(|&(s, r)| run_one(sc, s, r, epochs, &tick)).collect();
+    bar.finish_and_clear();
+    let wall = start.elapsed().as_secs_f64();
+    let mut summaries = BTreeMap::new();
+    let mut per_signal: Vec<(Signal, Vec<f64>)> = Vec::new();
+    for (k, &s) in signals.iter().enumerate() {
+        let rs = &results[k * runs..(k + 1) * runs];
+        let val: Vec<f64> = rs.iter().map(|r| r.val_rmse).collect();
+        let test: Vec<f64> = rs.iter().map(|r| r.test_rmse).collect();
+        let goals = rs.first().map_or(0, |r| r.selections.len());
+        summaries.insert(
+            s.name().to_string(),
+            SignalSummary {
+                val_rmse_mean_m: stats::mean(&val),
+                val_rmse_std_m: stats::std(&val),
+                test_rmse_mean_m: stats::mean(&test),
+                test_rmse_std_m: stats::std(&test),
+                prototypes_mean: stats::mean(&rs.iter().map(|r| r.prototypes as f64).collect::<Vec<_>>()),
+                runs_val_rmse_m: val.clone(),
+                curve_val_rmse_m: mean_curve(rs, |r| &r.curve_val),
+                curve_test_rmse_m: mean_curve(rs, |r| &r.curve_test),
+                goal_errors_mean_m: (0..goals).map(|g| stats::mean(&rs.iter().map(|r| r.goal_errors[g]).collect::<Vec<_>>())).collect(),
+                selections_mean: (0..goals).map(|g| stats::mean(&rs.iter().map(|r| r.selections[g] as f64).collect::<Vec<_>>())).collect(),
+            },
+        );
+        per_signal.push((s, val));
+    }
+    let mut ttests = Vec::new();
+    if let Some((first, a)) = per_signal.first() {
+        for (s, b) in per_signal.iter().skip(1) {
+            if let Some(TTest { t, df, p }) = stats::welch(a, b) {
+                ttests.push(TTestRow {
+                    a: first.name().into(),
+                    b: s.name().into(),
+                    t,
+                    df,
+                    p,
+                });
+            }
+        }
+    }
+    let samples = (jobs.len() * epochs * sc.learning.samples_per_epoch) as u64;
+    Report {
+        scenario: sc.name.clone(),
+        runs,
+        epochs,
+        samples_per_epoch: sc.learning.samples_per_epoch,
+        train_goals: sc.train.len(),
+        test_goals: sc.test.len(),
+        signals: summaries,
+        signal_order: signals.iter().map(|s| s.name().to_string()).collect(),
+        ttests,
+        samples,
+        wall_s: wall,
+        samples_per_second: samples as f64 / wall,
+        threads: rayon::current_num_threads(),
+    }
+}
+
+/// The human-readable table (like Table 3.4.1) and the t-tests.
+pub fn format_report(r: &Report) -> String {
+    let mut s = format!(
+        "scenario {}: {} runs x {} epochs x {} samples, {} training / {} test goals\n\n",
+        r.scenario, r.runs, r.epochs, r.samples_per_epoch, r.train_goals, r.test_goals
+    );
+    s += &format!(
+        "{:<22} {:>14} {:>14} {:>14} {:>11}\n",
+        "goal selection", "val RMSE [mm]", "test RMSE [mm]", "val std [mm]", "prototypes"
+    );
+    for name in &r.signal_order {
+        let x = &r.signals[name];
+        s += &format!(
+            "{:<22} {:>14.2} {:>14.2} {:>14.2} {:>11.1}\n",
+            name,
+            x.val_rmse_mean_m * 1e3,
+            x.test_rmse_mean_m * 1e3,
+            x.val_rmse_std_m * 1e3,
+            x.prototypes_mean
+        );
+    }
+    if !r.ttests.is_empty() {
+        s += "\nWelch t-tests on the final validation RMSE:\n";
+        s += &format!("{:<32} {:>9} {:>8} {:>11}\n", "pair", "t", "d.f.", "p");
+        for t in &r.ttests {
+            s += &format!("{:<32} {:>9.3} {:>8.1} {:>11.3e}\n", format!("{} vs {}", t.a, t.b), t.t, t.df, t.p);
+        }
+    }
+    s += &format!(
+        "\n{} samples in {:.1} s on {} threads: {:.0} samples/s\n",
+        r.samples, r.wall_s, r.threads, r.samples_per_second
+    );
+    s
+}

@@ -1,0 +1,306 @@
+//! Scenario files (TOML): the robot, the goal sets and the learning
+//! parameters of one experiment. Every key is documented in README.md.
+//! Validation names the offending key and value.
+
+use crate::planar::PlanarArm;
+use crate::robot::Robot;
+use babble::{LearningParams, Signal};
+use serde::Deserialize;
+use std::path::Path;
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum ScenarioError {
+    #[error("cannot read scenario {path}: {source}")]
+    Read { path: String, source: std::io::Error },
+    #[error("scenario {path} is not valid TOML for a babble scenario: {message}")]
+    Parse { path: String, message: String },
+    #[error("scenario {path} has invalid values:\n  - {}", .problems.join("\n  - "))]
+    Invalid { path: String, problems: Vec<String> },
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct File {
+    name: String,
+    #[serde(default = "default_seed")]
+    seed: u64,
+    robot: RobotSection,
+    goals: GoalsSection,
+    #[serde(default)]
+    learning: LearningSection,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RobotSection {
+    kind: String,
+    links: Option<Vec<f64>>,
+    joint_limits: Option<Vec<Vec<f64>>>,
+    home: Vec<f64>,
+    /// Std of Gaussian observation noise per coordinate (metres).
+    #[serde(default)]
+    noise_m: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GoalsSection {
+    train: Vec<Vec<f64>>,
+    #[serde(default)]
+    test: Vec<Vec<f64>>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct LearningSection {
+    eta: Option<f64>,
+    sigma: Option<f64>,
+    sigma_by_range: Option<bool>,
+    kappa: Option<f64>,
+    radius: Option<f64>,
+    lambda: Option<f64>,
+    alpha: Option<f64>,
+    window: Option<usize>,
+    steps_per_goal: Option<usize>,
+    step_length: Option<f64>,
+    samples_per_epoch: Option<usize>,
+    replay: Option<bool>,
+    replay_passes: Option<usize>,
+    signal: Option<String>,
+    trial_error: Option<String>,
+    w_eff_max: Option<f64>,
+}
+
+/// A validated scenario.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    pub name: String,
+    pub seed: u64,
+    pub robot: Robot,
+    pub home: Vec<f64>,
+    pub x_home: Vec<f64>,
+    pub noise_m: f64,
+    pub train: Vec<Vec<f64>>,
+    pub test: Vec<Vec<f64>>,
+    /// x_home was not among the training goals and was appended.
+    pub home_added: bool,
+    pub learning: LearningParams,
+}
+
+/// Distance below which a goal counts as reachable (metres).
+const REACH_TOL: f64 = 1e-4;
+
+impl Scenario {
+    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read { path: p.clone(), source })?;
+        Scenario::parse(&text, &p)
+    }
+
+    pub fn parse(text: &str, path: &str) -> Result<Scenario, ScenarioError> {
+        let f: File = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            path: path.into(),
+            message: e.to_string(),
+        })?;
+        let mut problems = Vec::new();
+        let finite = |key: &str, v: &[f64], problems: &mut Vec<String>| {
+            if v.iter().any(|x| !x.is_finite()) {
+                problems.push(format!("{key} = {v:?}: non-finite number"));
+                false
+            } else {
+                true
+            }
+        };
+        let robot = match f.robot.kind.as_str() {
+            "planar" => {
+                let links = f.robot.links.clone().unwrap_or_else(|| vec![0.1; 10]);
+                let m = links.len();
+                if m == 0 {
+                    problems.push("robot.links = []: at least one link is needed".into());
+                }
+                if finite("robot.links", &links, &mut problems) {
+                    for (i, l) in links.iter().enumerate() {
+                        if *l <= 0.0 {
+                            problems.push(format!("robot.links[{i}] = {l}: link lengths must be > 0 metres"));
+                        }
+                    }
+                }
+                let raw = f.robot.joint_limits.clone().unwrap_or_else(|| vec![vec![-std::f64::consts::PI, std::f64::consts::PI]; m]);
+                if raw.len() != m {
+                    problems.push(format!("robot.joint_limits has {} pairs but robot.links has {m} links", raw.len()));
+                }
+                let mut limits = Vec::new();
+                for (i, pair) in raw.iter().enumerate() {
+                    let key = format!("robot.joint_limits[{i}]");
+                    if pair.len() != 2 {
+                        problems.push(format!("{key} = {pair:?}: expected [low, high] in radians"));
+                    } else if finite(&key, pair, &mut problems) {
+                        if pair[0] >= pair[1] {
+                            problems.push(format!("{key} = {pair:?}: low must be below high"));
+                        }
+                        limits.push([pair[0], pair[1]]);
+                    }
+                }
+                Robot::Planar(PlanarArm { links, limits })
+            }
+            other => {
+                problems.push(format!("robot.kind = \"{other}\": unknown robot kind (known: \"planar\")"));
+                return Err(ScenarioError::Invalid { path: path.into(), problems });
+            }
+        };
+        let (n, m) = (robot.dim(), robot.dof());
+        if f.robot.home.len() != m {
+            problems.push(format!("robot.home = {:?}: has {} joints, the robot has {m}", f.robot.home, f.robot.home.len()));
+        } else if finite("robot.home", &f.robot.home, &mut problems) && robot.limits().len() == m {
+            for (i, (q, [lo, hi])) in f.robot.home.iter().zip(robot.limits()).enumerate() {
+                if q < lo || q > hi {
+                    problems.push(format!("robot.home[{i}] = {q}: outside its joint limits [{lo}, {hi}]"));
+                }
+            }
+        }
+        if !(f.robot.noise_m >= 0.0 && f.robot.noise_m.is_finite()) {
+            problems.push(format!("robot.noise_m = {}: must be a finite number >= 0 metres", f.robot.noise_m));
+        }
+        if f.goals.train.is_empty() {
+            problems.push("goals.train = []: at least one training goal is needed".into());
+        }
+        if !problems.is_empty() {
+            return Err(ScenarioError::Invalid { path: path.into(), problems });
+        }
+        let x_home = robot.fk_vec(&f.robot.home);
+        let starts = reach_starts(&robot, &f.robot.home);
+        for (set, goals) in [("goals.train", &f.goals.train), ("goals.test", &f.goals.test)] {
+            for (i, g) in goals.iter().enumerate() {
+                let key = format!("{set}[{i}]");
+                if g.len() != n {
+                    problems.push(format!("{key} = {g:?}: has {} coordinates, the task space has {n}", g.len()));
+                } else if finite(&key, g, &mut problems) {
+                    let res = robot.reach_residual(g, &starts);
+                    if res > REACH_TOL {
+                        problems.push(format!(
+                            "{key} = {g:?}: outside the reachable workspace (closest reachable point is {:.1} mm away)",
+                            res * 1e3
+                        ));
+                    }
+                }
+            }
+        }
+        let mut learning = LearningParams::default();
+        let l = &f.learning;
+        macro_rules! take {
+            ($($k:ident),*) => { $( if let Some(v) = l.$k { learning.$k = v; } )* };
+        }
+        take!(eta, sigma, sigma_by_range, kappa, radius, lambda, alpha, window, steps_per_goal, samples_per_epoch, replay, replay_passes);
+        learning.step_length = l.step_length;
+        learning.w_eff_max = l.w_eff_max;
+        if let Some(t) = &l.trial_error {
+            match babble::params::TrialError::parse(t) {
+                Some(te) => learning.trial_error = te,
+                None => problems.push(format!("learning.trial_error = \"{t}\": expected \"performance\" or \"exploratory\"")),
+            }
+        }
+        if let Some(s) = &l.signal {
+            match s.parse::<Signal>() {
+                Ok(sig) => learning.signal = sig,
+                Err(e) => problems.push(format!("learning.signal = \"{s}\": {e}")),
+            }
+        }
+        problems.extend(learning.problems().into_iter().map(|p| format!("learning.{p}")));
+        if !problems.is_empty() {
+            return Err(ScenarioError::Invalid { path: path.into(), problems });
+        }
+        let mut train = f.goals.train;
+        let home_added = !train.iter().any(|g| g.iter().zip(&x_home).all(|(a, b)| (a - b).abs() < 1e-9));
+        if home_added {
+            train.push(x_home.clone());
+        }
+        Ok(Scenario {
+            name: f.name,
+            seed: f.seed,
+            robot,
+            home: f.robot.home,
+            x_home,
+            noise_m: f.robot.noise_m,
+            train,
+            test: f.goals.test,
+            home_added,
+            learning,
+        })
+    }
+}
+
+/// Deterministic IK start postures for the reachability check: home, zero,
+/// and a few spread postures inside the limits.
+fn reach_starts(robot: &Robot, home: &[f64]) -> Vec<Vec<f64>> {
+    let lim = robot.limits();
+    let mut starts = vec![home.to_vec()];
+    for f in [0.5, 0.25, 0.75, 0.1, 0.9] {
+        starts.push(lim.iter().map(|[lo, hi]| lo + f * (hi - lo)).collect());
+    }
+    for k in 0..4 {
+        starts.push(lim.iter().enumerate().map(|(i, [lo, hi])| lo + (((i * 7 + k * 3) % 10) as f64 + 0.5) / 10.0 * (hi - lo)).collect());
+    }
+    starts
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+name = "t"
+[robot]
+kind = "planar"
+links = [0.5, 0.5]
+joint_limits = [[-3.0, 3.0], [0.0, 3.0]]
+home = [0.3, 1.2]
+[goals]
+train = [[0.6, 0.4], [0.3, 0.7]]
+test = [[0.5, 0.5]]
+[learning]
+eta = 0.2
+"#;
+
+    #[test]
+    fn parses_and_adds_home() {
+        let s = Scenario::parse(GOOD, "t.toml").unwrap();
+        assert!(s.home_added);
+        assert_eq!(s.train.len(), 3);
+        assert_eq!(s.learning.eta, 0.2);
+        assert_eq!(s.learning.radius, LearningParams::default().radius);
+    }
+
+    fn problems(text: &str) -> String {
+        match Scenario::parse(text, "t.toml") {
+            Err(e) => e.to_string(),
+            Ok(_) => panic!("accepted:\n{text}"),
+        }
+    }
+
+    #[test]
+    fn rejections_name_key_and_value() {
+        let e = problems(&GOOD.replace("[0.5, 0.5]]", "[1.5, 0.2]]"));
+        assert!(e.contains("goals.test[0] = [1.5, 0.2]: outside the reachable workspace"), "{e}");
+        let e = problems(&GOOD.replace("[0.3, 0.7]]", "[0.3, 0.7, 0.1]]"));
+        assert!(e.contains("goals.train[1] = [0.3, 0.7, 0.1]: has 3 coordinates"), "{e}");
+        let e = problems(&GOOD.replace("home = [0.3, 1.2]", "home = [0.3, 1.2, 0.0]"));
+        assert!(e.contains("robot.home") && e.contains("has 3 joints, the robot has 2"), "{e}");
+        let e = problems(&GOOD.replace("[[-3.0, 3.0], [0.0, 3.0]]", "[[-3.0, 3.0]]"));
+        assert!(e.contains("robot.joint_limits has 1 pairs but robot.links has 2 links"), "{e}");
+        let e = problems(&GOOD.replace("eta = 0.2", "eta = nan"));
+        assert!(e.contains("learning.eta = NaN"), "{e}");
+        let e = problems(&GOOD.replace("[0.6, 0.4]", "[inf, 0.4]"));
+        assert!(e.contains("goals.train[0] = [inf, 0.4]: non-finite"), "{e}");
+        let e = problems(&GOOD.replace("eta = 0.2", "etta = 0.2"));
+        assert!(e.contains("unknown field `etta`"), "{e}");
+        let e = problems(&GOOD.replace("kind = \"planar\"", "kind = \"delta\""));
+        assert!(e.contains("robot.kind = \"delta\""), "{e}");
+        let e = problems(&GOOD.replace("eta = 0.2", "window = 3\nsignal = \"best\""));
+        assert!(e.contains("learning.window = 3") && e.contains("learning.signal = \"best\""), "{e}");
+    }
+}
