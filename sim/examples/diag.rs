@@ -1,7 +1,7 @@
 // Diagnostic: distribution of GB weights and per-epoch error for one run.
 use babble::GoalBabbling;
 use babble_sim::scenario::Scenario;
-const EPOCHS: usize = 1500;
+const EPOCHS: usize = 300;
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let sc = Scenario::load(std::path::Path::new(&a[1])).unwrap();
@@ -24,6 +24,14 @@ fn main() {
             println!("epoch {ep} rmse {:.1} mm protos {}  rings: .35 {:.1} .5 {:.1} .65 {:.1} .8 {:.1} .95 {:.1}", babble::stats::rmse(&errs)*1e3, gb.llm().len(), ring(0.3,0.4), ring(0.45,0.55), ring(0.6,0.7), ring(0.75,0.85), ring(0.9,1.0));
         }
         gb.end_epoch(&errs).unwrap();
+    }
+    let errs: Vec<f64> = gb.goals().iter().map(|g| { let q = gb.estimate(g).unwrap(); let y = sc.robot.fk_vec(&q); ((y[0]-g[0]).powi(2)+(y[1]-g[1]).powi(2)).sqrt() }).collect();
+    let mut idx: Vec<usize> = (0..errs.len()).collect();
+    idx.sort_by(|a, b| errs[*b].partial_cmp(&errs[*a]).unwrap());
+    for &i in idx.iter().take(4).chain(idx.iter().rev().take(2)) {
+        let g = &gb.goals()[i];
+        let q = gb.estimate(g).unwrap();
+        println!("goal {:?} err {:.1} mm q {:?}", g, errs[i]*1e3, q.iter().map(|v| (v*100.0).round()/100.0).collect::<Vec<_>>());
     }
     ws.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let n = ws.len();

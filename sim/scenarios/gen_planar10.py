@@ -1,35 +1,41 @@
 #!/usr/bin/env python3
-"""Writes planar10.toml and planar10-scattered.toml (the goal layouts).
+"""Writes planar10.toml and planar10-scattered.toml (goal layouts and defaults).
 
-Layout (chosen once and kept fixed so results stay comparable; the thesis does
-not state its planar layout):
-- 10 links x 0.1 m, base at the origin, q = 0 stretched along +x; the base joint turns
-  freely in [-pi, pi], the others are limited to [-pi/2, pi/2]. (With a base
-  limited to [0, pi] the inner goals on the right need base angles near -1.5 rad
-  on the solution family that unfolds from home: reachable only on another
-  branch, which a smooth inverse model cannot learn.)
-- Home posture: a gentle counter-clockwise arc, q_home = [pi/2 - 4.5*0.3, 0.3 x 9],
-  which puts x_home on the +y axis at 0.667 m, in the middle of the region.
-- Training goals: a regular polar grid over the sector 30..150 deg, radius
-  0.35..0.95 m: rings every 0.15 m, goals on each ring ~0.15 m apart. The
-  outer ring (0.95 m) lies within 0.1 m of the reachable border (1.0 m,
-  stretched arm): 14 of 51 goals (27%).
-- Test goals: 36 points drawn uniformly (seeded) inside 35..145 deg,
-  0.40..0.90 m, i.e. scattered inside the learned workspace.
+The thesis does not state its planar layout, joint limits or sigma; these were
+chosen once, measured, and are kept fixed so results stay comparable
+(README "Reproducing Table 3.4.1" has the measurements behind each choice).
+
+- Arm: 10 links x 0.1 m, base at the origin, q = 0 stretched along +x. The base
+  joint turns freely in [-pi, pi]; the other joints are limited to
+  [-pi/2, pi/2].
+- Home posture: a gentle counter-clockwise arc, q_home = [pi/2 - 4.5*0.3,
+  0.3 x 9], which puts x_home on the +y axis at 0.667 m, the middle of the
+  region.
+- Region: the sector 45..135 deg, 0.45..0.90 m. Training goals on a regular
+  polar grid: rings every 0.15 m, goals ~0.15 m apart on each ring. The outer
+  ring (0.90 m) lies 0.1 m from the reachable border (1.0 m, the stretched
+  arm): 10 of 33 goals (30%).
+  A wider sector (30..150 deg, 0.35..0.95 m) puts its corners (inner-right,
+  outer-left) on postures 1.5-1.8 rad of base rotation away from home on the
+  solution family that unfolds from home; there every signal failed to
+  converge (tens of mm), so the region was narrowed for all signals alike.
+- Test goals: 36 points drawn uniformly (seeded) inside the same sector.
 """
 import math
 import random
 
 HOME = [round(math.pi / 2 - 4.5 * 0.3, 6)] + [0.3] * 9
+PHI_LO, PHI_HI = 45.0, 135.0
+RINGS = (0.45, 0.60, 0.75, 0.90)
 
 
 def ring_goals():
     goals = []
-    for rho in (0.35, 0.50, 0.65, 0.80, 0.95):
-        arc = rho * math.radians(120)
-        k = round(arc / 0.15) + 1
+    span = PHI_HI - PHI_LO
+    for rho in RINGS:
+        k = round(rho * math.radians(span) / 0.15) + 1
         for i in range(k):
-            phi = math.radians(30 + 120 * i / (k - 1))
+            phi = math.radians(PHI_LO + span * i / (k - 1))
             goals.append((rho * math.cos(phi), rho * math.sin(phi)))
     return goals
 
@@ -38,8 +44,8 @@ def test_goals():
     rnd = random.Random(7)
     out = []
     while len(out) < 36:
-        rho = math.sqrt(rnd.uniform(0.40**2, 0.90**2))
-        phi = math.radians(rnd.uniform(35, 145))
+        rho = math.sqrt(rnd.uniform(RINGS[0] ** 2, RINGS[-1] ** 2))
+        phi = math.radians(rnd.uniform(PHI_LO, PHI_HI))
         out.append((rho * math.cos(phi), rho * math.sin(phi)))
     return out
 
@@ -58,20 +64,22 @@ def x_home():
 
 
 LEARNING = """[learning]
-eta = {eta}             # LLM learning rate
-sigma = {sigma}          # exploratory noise std (rad; rad/m for the linear part)
-kappa = 0.1           # noise random-walk step, sigma_delta = kappa * sigma
-radius = {radius}          # LLM radius r (m)
-lambda = 0.5          # interest weighting, Eq. 3.3
-alpha = 4.0           # probabilistic intrinsic importance, Eq. 4.14
-window = 4            # forgetting-factor window n, Eq. 3.2
-steps_per_goal = 5    # N intermediate targets per goal
-samples_per_epoch = 100
-replay = {replay}        # OEMR (thesis 3.5)
+eta = 0.3                        # LLM learning rate
+sigma = 0.05                     # exploratory noise std (rad; rad/m for the linear part)
+kappa = 1.0                      # noise random-walk step, sigma_delta = kappa * sigma
+radius = 0.1                     # LLM radius r (m)
+lambda = 0.5                     # interest weighting, Eq. 3.3
+alpha = 4.0                      # probabilistic intrinsic importance, Eq. 4.14
+window = 4                       # forgetting-factor window n, Eq. 3.2
+steps_per_goal = 5               # N intermediate targets per goal
+samples_per_epoch = 100          # L
+replay = true                    # OEMR (thesis 3.5)
+trial_error = "performance"      # E(g) after a trial: noise-free re-execution of G(g)
+w_eff_max = 1.0                  # cap on w_eff, as the reference implementation pygb
 """
 
 
-def write(path, name, comment, train, test, params):
+def write(path, name, comment, train, test):
     hx, hy = x_home()
     with open(path, "w") as f:
         f.write(f"# {comment}\n# Generated by gen_planar10.py; see its docstring for the layout.\n")
@@ -84,23 +92,18 @@ def write(path, name, comment, train, test, params):
         f.write(f"# x_home ({hx:.4f}, {hy:.4f}) is appended to train by the loader.\n")
         f.write("train = " + fmt(train) + "\n")
         f.write("test = " + fmt(test) + "\n\n")
-        f.write(LEARNING.format(**params))
+        f.write(LEARNING)
 
 
 if __name__ == "__main__":
-    import sys
-
-    params = dict(eta=sys.argv[1], sigma=sys.argv[2], radius=sys.argv[3], replay=sys.argv[4]) if len(sys.argv) > 4 else dict(eta="0.1", sigma="0.05", radius="0.1", replay="false")
-    train = ring_goals()
     test = test_goals()
-    write("planar10.toml", "planar10", "10-DoF planar arm, Table 3.4.1 setup.", train, test, params)
-    hard = [(0.95 * math.cos(math.radians(a)), 0.95 * math.sin(math.radians(a))) for a in (35, 70, 110, 145)]
+    write("planar10.toml", "planar10", "10-DoF planar arm, Table 3.4.1 setup.", ring_goals(), test)
+    hard = [(RINGS[-1] * math.cos(math.radians(a)), RINGS[-1] * math.sin(math.radians(a))) for a in (50, 75, 105, 130)]
     easy = [(-0.10, 0.62), (0.10, 0.62), (0.0, 0.55)]
     write(
         "planar10-scattered.toml",
         "planar10-scattered",
-        "10-DoF planar arm, 7 scattered goals (4 hard near the border, 3 easy near home), Table .3.2.",
+        "10-DoF planar arm, 7 scattered goals (4 hard on the border ring, 3 easy near home), Table .3.2.",
         hard + easy,
         test,
-        params,
     )
