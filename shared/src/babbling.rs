@@ -549,7 +549,10 @@ mod tests {
                 let q = gb.next_command().to_vec();
                 assert!(!gb.pending_is_evaluation());
                 let out = gb.observe(&fk(&q)).unwrap();
-                assert!(out.sample && out.goal_error.is_none(), "trial {trial} step {k}");
+                assert!(
+                    out.sample && out.goal_error.is_none(),
+                    "trial {trial} step {k}"
+                );
             }
             let q = gb.next_command().to_vec();
             assert!(gb.pending_is_evaluation());

@@ -14,8 +14,10 @@
 //! the query; when the nearest prototype lies within D·r, every prototype left
 //! out has relative weight below e^(−T) ≈ 9·10⁻¹⁴, so the result matches the
 //! full sum far below 10⁻⁹ (tested). Otherwise the map falls back to the full
-//! sum. The per-sample cost therefore depends on local prototype density, not
-//! on the prototype count.
+//! sum. Candidates beyond the cut-off are dropped after the (cheap) distance
+//! test, so the costly part — exponentials and local models — runs on at most
+//! the prototypes within √(D²+T)·r: the per-sample cost depends on local
+//! prototype density, not on the prototype count.
 
 use crate::grid::{Grid, MAX_DIM};
 use serde::{Deserialize, Serialize};
@@ -289,6 +291,24 @@ impl Llm {
             use_grid = false;
         }
         let d2min = s.nearest.map_or(0.0, |(_, d)| d);
+        if !full {
+            // Drop prototypes whose relative weight is below e^(−T) before the
+            // costly part, so the work per query is bounded by local density.
+            let mut keep = 0;
+            for j in 0..s.idx.len() {
+                if s.b[j] - d2min <= CUTOFF_T {
+                    s.idx[keep] = s.idx[j];
+                    s.b[keep] = s.b[j];
+                    for k in 0..n {
+                        s.chi[keep * n + k] = s.chi[j * n + k];
+                    }
+                    keep += 1;
+                }
+            }
+            s.idx.truncate(keep);
+            s.b.truncate(keep);
+            s.chi.truncate(keep * n);
+        }
         let mut total = 0.0;
         for b in s.b.iter_mut() {
             *b = (-(*b - d2min)).exp();

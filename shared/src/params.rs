@@ -22,7 +22,9 @@ impl TrialError {
         }
     }
     pub fn parse(s: &str) -> Option<Self> {
-        [TrialError::Exploratory, TrialError::Performance].into_iter().find(|t| t.name() == s)
+        [TrialError::Exploratory, TrialError::Performance]
+            .into_iter()
+            .find(|t| t.name() == s)
     }
 }
 

@@ -84,7 +84,15 @@ mod tests {
         );
         assert!(w.abs() < 1e-15);
         // Capped efficiency: |Δx| = 1, |Δq| = 0.5 → w_eff = 2, capped to 1.
-        let w = gb_weight(&[1.0, 0.0], &[0.0, 0.0], &[1.0, 0.0], &[0.0, 0.0], &[0.3, 0.4], &[0.0, 0.0], Some(1.0));
+        let w = gb_weight(
+            &[1.0, 0.0],
+            &[0.0, 0.0],
+            &[1.0, 0.0],
+            &[0.0, 0.0],
+            &[0.3, 0.4],
+            &[0.0, 0.0],
+            Some(1.0),
+        );
         assert!((w - 1.0).abs() < 1e-15);
     }
 
@@ -92,9 +100,21 @@ mod tests {
     fn guards_give_zero() {
         let z = [0.0, 0.0];
         let o = [1.0, 0.0];
-        assert_eq!(gb_weight(&z, &z, &o, &z, &o, &z, None), 0.0, "no intended motion");
-        assert_eq!(gb_weight(&o, &z, &z, &z, &o, &z, None), 0.0, "no observed motion");
-        assert_eq!(gb_weight(&o, &z, &o, &z, &z, &z, None), 0.0, "no joint motion");
+        assert_eq!(
+            gb_weight(&z, &z, &o, &z, &o, &z, None),
+            0.0,
+            "no intended motion"
+        );
+        assert_eq!(
+            gb_weight(&o, &z, &z, &z, &o, &z, None),
+            0.0,
+            "no observed motion"
+        );
+        assert_eq!(
+            gb_weight(&o, &z, &o, &z, &z, &z, None),
+            0.0,
+            "no joint motion"
+        );
         let nan = [f64::NAN, 0.0];
         let inf = [f64::INFINITY, 0.0];
         assert_eq!(gb_weight(&o, &z, &nan, &z, &o, &z, None), 0.0);

@@ -33,7 +33,12 @@ pub fn run_seed(scenario_seed: u64, signal: Signal, run: usize) -> u64 {
     Rng::derive(scenario_seed, &[sig, run as u64]).next_u64()
 }
 
-fn errors_on(sc: &Scenario, gb: &GoalBabbling, goals: &[Vec<f64>], noise: Option<&mut Rng>) -> (Vec<f64>, Vec<f64>) {
+fn errors_on(
+    sc: &Scenario,
+    gb: &GoalBabbling,
+    goals: &[Vec<f64>],
+    noise: Option<&mut Rng>,
+) -> (Vec<f64>, Vec<f64>) {
     // (true errors for reporting, observed errors for the learner)
     let mut x = vec![0.0; sc.robot.dim()];
     let mut truth = Vec::with_capacity(goals.len());
@@ -54,17 +59,34 @@ fn errors_on(sc: &Scenario, gb: &GoalBabbling, goals: &[Vec<f64>], noise: Option
 }
 
 fn dist(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
 }
 
 /// One run: `epochs` epochs of L samples, validation and test after each.
 /// `tick` is called once per epoch (progress).
-pub fn run_one(sc: &Scenario, signal: Signal, run: usize, epochs: usize, tick: &(dyn Fn() + Sync)) -> RunResult {
+pub fn run_one(
+    sc: &Scenario,
+    signal: Signal,
+    run: usize,
+    epochs: usize,
+    tick: &(dyn Fn() + Sync),
+) -> RunResult {
     let seed = run_seed(sc.seed, signal, run);
     let mut params = sc.learning.clone();
     params.signal = signal;
-    let (mut gb, _) = GoalBabbling::new(params, sc.robot.limits().to_vec(), &sc.home, &sc.x_home, sc.train.clone(), seed)
-        .expect("scenario was validated");
+    let (mut gb, _) = GoalBabbling::new(
+        params,
+        sc.robot.limits().to_vec(),
+        &sc.home,
+        &sc.x_home,
+        sc.train.clone(),
+        seed,
+    )
+    .expect("scenario was validated");
     let mut obs_rng = Rng::derive(seed, &[0x0B5]);
     let noisy = sc.noise_m > 0.0;
     let mut x = vec![0.0; sc.robot.dim()];
@@ -155,24 +177,40 @@ pub struct Report {
 
 fn mean_curve(runs: &[RunResult], f: impl Fn(&RunResult) -> &Vec<f64>) -> Vec<f64> {
     let len = runs.first().map_or(0, |r| f(r).len());
-    (0..len).map(|e| stats::mean(&runs.iter().map(|r| f(r)[e]).collect::<Vec<_>>())).collect()
+    (0..len)
+        .map(|e| stats::mean(&runs.iter().map(|r| f(r)[e]).collect::<Vec<_>>()))
+        .collect()
 }
 
-pub fn run_experiment(sc: &Scenario, signals: &[Signal], runs: usize, epochs: usize, progress: bool) -> Report {
+pub fn run_experiment(
+    sc: &Scenario,
+    signals: &[Signal],
+    runs: usize,
+    epochs: usize,
+    progress: bool,
+) -> Report {
     let start = Instant::now();
-    let jobs: Vec<(Signal, usize)> = signals.iter().flat_map(|&s| (0..runs).map(move |r| (s, r))).collect();
+    let jobs: Vec<(Signal, usize)> = signals
+        .iter()
+        .flat_map(|&s| (0..runs).map(move |r| (s, r)))
+        .collect();
     let bar = if progress {
         ProgressBar::new((jobs.len() * epochs) as u64)
     } else {
         ProgressBar::hidden()
     };
     bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} run-epochs ({per_sec}, eta {eta})")
-            .unwrap()
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} run-epochs ({per_sec}, eta {eta})",
+        )
+        .unwrap()
+        .progress_chars("=> "),
     );
     let tick = || bar.inc(1);
-    let results: Vec<RunResult> = jobs.par_iter().map(|&(s, r)| run_one(sc, s, r, epochs, &tick)).collect();
+    let results: Vec<RunResult> = jobs
+        .par_iter()
+        .map(|&(s, r)| run_one(sc, s, r, epochs, &tick))
+        .collect();
     bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
     let mut summaries = BTreeMap::new();
@@ -189,12 +227,24 @@ pub fn run_experiment(sc: &Scenario, signals: &[Signal], runs: usize, epochs: us
                 val_rmse_std_m: stats::std(&val),
                 test_rmse_mean_m: stats::mean(&test),
                 test_rmse_std_m: stats::std(&test),
-                prototypes_mean: stats::mean(&rs.iter().map(|r| r.prototypes as f64).collect::<Vec<_>>()),
+                prototypes_mean: stats::mean(
+                    &rs.iter().map(|r| r.prototypes as f64).collect::<Vec<_>>(),
+                ),
                 runs_val_rmse_m: val.clone(),
                 curve_val_rmse_m: mean_curve(rs, |r| &r.curve_val),
                 curve_test_rmse_m: mean_curve(rs, |r| &r.curve_test),
-                goal_errors_mean_m: (0..goals).map(|g| stats::mean(&rs.iter().map(|r| r.goal_errors[g]).collect::<Vec<_>>())).collect(),
-                selections_mean: (0..goals).map(|g| stats::mean(&rs.iter().map(|r| r.selections[g] as f64).collect::<Vec<_>>())).collect(),
+                goal_errors_mean_m: (0..goals)
+                    .map(|g| stats::mean(&rs.iter().map(|r| r.goal_errors[g]).collect::<Vec<_>>()))
+                    .collect(),
+                selections_mean: (0..goals)
+                    .map(|g| {
+                        stats::mean(
+                            &rs.iter()
+                                .map(|r| r.selections[g] as f64)
+                                .collect::<Vec<_>>(),
+                        )
+                    })
+                    .collect(),
             },
         );
         per_signal.push((s, val));
@@ -256,7 +306,13 @@ pub fn format_report(r: &Report) -> String {
         s += "\nWelch t-tests on the final validation RMSE:\n";
         s += &format!("{:<32} {:>9} {:>8} {:>11}\n", "pair", "t", "d.f.", "p");
         for t in &r.ttests {
-            s += &format!("{:<32} {:>9.3} {:>8.1} {:>11.3e}\n", format!("{} vs {}", t.a, t.b), t.t, t.df, t.p);
+            s += &format!(
+                "{:<32} {:>9.3} {:>8.1} {:>11.3e}\n",
+                format!("{} vs {}", t.a, t.b),
+                t.t,
+                t.df,
+                t.p
+            );
         }
     }
     s += &format!(

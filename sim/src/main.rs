@@ -7,7 +7,11 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 #[derive(Parser)]
-#[command(name = "babble-sim", version, about = "babble's robot simulator and offline experiment runner")]
+#[command(
+    name = "babble-sim",
+    version,
+    about = "babble's robot simulator and offline experiment runner"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -48,7 +52,10 @@ enum Cmd {
 }
 
 fn main() -> Result<()> {
-    tracing_subscriber::fmt().with_writer(std::io::stderr).with_env_filter(tracing_subscriber::EnvFilter::from_default_env()).init();
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
+        .init();
     let cli = Cli::parse();
     match cli.cmd {
         Cmd::Experiment {
@@ -75,16 +82,28 @@ fn main() -> Result<()> {
                 bail!("--signals names '{d}' twice");
             }
             if let Some(t) = threads {
-                rayon::ThreadPoolBuilder::new().num_threads(t.max(1)).build_global()?;
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(t.max(1))
+                    .build_global()?;
             }
             if sc.home_added {
-                eprintln!("note: x_home {:?} is not among goals.train; added it as a training goal", sc.x_home);
+                eprintln!(
+                    "note: x_home {:?} is not among goals.train; added it as a training goal",
+                    sc.x_home
+                );
             }
-            let report = run_experiment(&sc, &signals, runs, epochs, !quiet && std::io::stderr().is_terminal());
+            let report = run_experiment(
+                &sc,
+                &signals,
+                runs,
+                epochs,
+                !quiet && std::io::stderr().is_terminal(),
+            );
             print!("{}", format_report(&report));
             if let Some(path) = json {
                 let text = serde_json::to_string_pretty(&report)?;
-                std::fs::write(&path, text + "\n").with_context(|| format!("writing {}", path.display()))?;
+                std::fs::write(&path, text + "\n")
+                    .with_context(|| format!("writing {}", path.display()))?;
                 eprintln!("wrote {}", path.display());
             }
         }

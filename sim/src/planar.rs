@@ -101,10 +101,16 @@ mod tests {
             limits: vec![[-3.0, 3.0]; 2],
         };
         // q = (π/2, −π/2): first link up (0, 0.3), second along +x (0.2, 0).
-        b.fk(&[std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2], &mut x);
+        b.fk(
+            &[std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2],
+            &mut x,
+        );
         assert!((x[0] - 0.2).abs() < 1e-12 && (x[1] - 0.3).abs() < 1e-12);
         // q = (π/4, π/4): (0.3/√2, 0.3/√2) + (0, 0.2).
-        b.fk(&[std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_4], &mut x);
+        b.fk(
+            &[std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_4],
+            &mut x,
+        );
         let h = 0.3 / 2f64.sqrt();
         assert!((x[0] - h).abs() < 1e-12 && (x[1] - (h + 0.2)).abs() < 1e-12);
     }

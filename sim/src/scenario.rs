@@ -12,7 +12,10 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum ScenarioError {
     #[error("cannot read scenario {path}: {source}")]
-    Read { path: String, source: std::io::Error },
+    Read {
+        path: String,
+        source: std::io::Error,
+    },
     #[error("scenario {path} is not valid TOML for a babble scenario: {message}")]
     Parse { path: String, message: String },
     #[error("scenario {path} has invalid values:\n  - {}", .problems.join("\n  - "))]
@@ -98,7 +101,10 @@ const REACH_TOL: f64 = 1e-4;
 impl Scenario {
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read { path: p.clone(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+            path: p.clone(),
+            source,
+        })?;
         Scenario::parse(&text, &p)
     }
 
@@ -126,13 +132,21 @@ impl Scenario {
                 if finite("robot.links", &links, &mut problems) {
                     for (i, l) in links.iter().enumerate() {
                         if *l <= 0.0 {
-                            problems.push(format!("robot.links[{i}] = {l}: link lengths must be > 0 metres"));
+                            problems.push(format!(
+                                "robot.links[{i}] = {l}: link lengths must be > 0 metres"
+                            ));
                         }
                     }
                 }
-                let raw = f.robot.joint_limits.clone().unwrap_or_else(|| vec![vec![-std::f64::consts::PI, std::f64::consts::PI]; m]);
+                let raw =
+                    f.robot.joint_limits.clone().unwrap_or_else(|| {
+                        vec![vec![-std::f64::consts::PI, std::f64::consts::PI]; m]
+                    });
                 if raw.len() != m {
-                    problems.push(format!("robot.joint_limits has {} pairs but robot.links has {m} links", raw.len()));
+                    problems.push(format!(
+                        "robot.joint_limits has {} pairs but robot.links has {m} links",
+                        raw.len()
+                    ));
                 }
                 let mut limits = Vec::new();
                 for (i, pair) in raw.iter().enumerate() {
@@ -149,36 +163,59 @@ impl Scenario {
                 Robot::Planar(PlanarArm { links, limits })
             }
             other => {
-                problems.push(format!("robot.kind = \"{other}\": unknown robot kind (known: \"planar\")"));
-                return Err(ScenarioError::Invalid { path: path.into(), problems });
+                problems.push(format!(
+                    "robot.kind = \"{other}\": unknown robot kind (known: \"planar\")"
+                ));
+                return Err(ScenarioError::Invalid {
+                    path: path.into(),
+                    problems,
+                });
             }
         };
         let (n, m) = (robot.dim(), robot.dof());
         if f.robot.home.len() != m {
-            problems.push(format!("robot.home = {:?}: has {} joints, the robot has {m}", f.robot.home, f.robot.home.len()));
+            problems.push(format!(
+                "robot.home = {:?}: has {} joints, the robot has {m}",
+                f.robot.home,
+                f.robot.home.len()
+            ));
         } else if finite("robot.home", &f.robot.home, &mut problems) && robot.limits().len() == m {
             for (i, (q, [lo, hi])) in f.robot.home.iter().zip(robot.limits()).enumerate() {
                 if q < lo || q > hi {
-                    problems.push(format!("robot.home[{i}] = {q}: outside its joint limits [{lo}, {hi}]"));
+                    problems.push(format!(
+                        "robot.home[{i}] = {q}: outside its joint limits [{lo}, {hi}]"
+                    ));
                 }
             }
         }
         if !(f.robot.noise_m >= 0.0 && f.robot.noise_m.is_finite()) {
-            problems.push(format!("robot.noise_m = {}: must be a finite number >= 0 metres", f.robot.noise_m));
+            problems.push(format!(
+                "robot.noise_m = {}: must be a finite number >= 0 metres",
+                f.robot.noise_m
+            ));
         }
         if f.goals.train.is_empty() {
             problems.push("goals.train = []: at least one training goal is needed".into());
         }
         if !problems.is_empty() {
-            return Err(ScenarioError::Invalid { path: path.into(), problems });
+            return Err(ScenarioError::Invalid {
+                path: path.into(),
+                problems,
+            });
         }
         let x_home = robot.fk_vec(&f.robot.home);
         let starts = reach_starts(&robot, &f.robot.home);
-        for (set, goals) in [("goals.train", &f.goals.train), ("goals.test", &f.goals.test)] {
+        for (set, goals) in [
+            ("goals.train", &f.goals.train),
+            ("goals.test", &f.goals.test),
+        ] {
             for (i, g) in goals.iter().enumerate() {
                 let key = format!("{set}[{i}]");
                 if g.len() != n {
-                    problems.push(format!("{key} = {g:?}: has {} coordinates, the task space has {n}", g.len()));
+                    problems.push(format!(
+                        "{key} = {g:?}: has {} coordinates, the task space has {n}",
+                        g.len()
+                    ));
                 } else if finite(&key, g, &mut problems) {
                     let res = robot.reach_residual(g, &starts);
                     if res > REACH_TOL {
@@ -195,13 +232,28 @@ impl Scenario {
         macro_rules! take {
             ($($k:ident),*) => { $( if let Some(v) = l.$k { learning.$k = v; } )* };
         }
-        take!(eta, sigma, sigma_by_range, kappa, radius, lambda, alpha, window, steps_per_goal, samples_per_epoch, replay, replay_passes);
+        take!(
+            eta,
+            sigma,
+            sigma_by_range,
+            kappa,
+            radius,
+            lambda,
+            alpha,
+            window,
+            steps_per_goal,
+            samples_per_epoch,
+            replay,
+            replay_passes
+        );
         learning.step_length = l.step_length;
         learning.w_eff_max = l.w_eff_max;
         if let Some(t) = &l.trial_error {
             match babble::params::TrialError::parse(t) {
                 Some(te) => learning.trial_error = te,
-                None => problems.push(format!("learning.trial_error = \"{t}\": expected \"performance\" or \"exploratory\"")),
+                None => problems.push(format!(
+                    "learning.trial_error = \"{t}\": expected \"performance\" or \"exploratory\""
+                )),
             }
         }
         if let Some(s) = &l.signal {
@@ -210,12 +262,22 @@ impl Scenario {
                 Err(e) => problems.push(format!("learning.signal = \"{s}\": {e}")),
             }
         }
-        problems.extend(learning.problems().into_iter().map(|p| format!("learning.{p}")));
+        problems.extend(
+            learning
+                .problems()
+                .into_iter()
+                .map(|p| format!("learning.{p}")),
+        );
         if !problems.is_empty() {
-            return Err(ScenarioError::Invalid { path: path.into(), problems });
+            return Err(ScenarioError::Invalid {
+                path: path.into(),
+                problems,
+            });
         }
         let mut train = f.goals.train;
-        let home_added = !train.iter().any(|g| g.iter().zip(&x_home).all(|(a, b)| (a - b).abs() < 1e-9));
+        let home_added = !train
+            .iter()
+            .any(|g| g.iter().zip(&x_home).all(|(a, b)| (a - b).abs() < 1e-9));
         if home_added {
             train.push(x_home.clone());
         }
@@ -243,7 +305,12 @@ fn reach_starts(robot: &Robot, home: &[f64]) -> Vec<Vec<f64>> {
         starts.push(lim.iter().map(|[lo, hi]| lo + f * (hi - lo)).collect());
     }
     for k in 0..4 {
-        starts.push(lim.iter().enumerate().map(|(i, [lo, hi])| lo + (((i * 7 + k * 3) % 10) as f64 + 0.5) / 10.0 * (hi - lo)).collect());
+        starts.push(
+            lim.iter()
+                .enumerate()
+                .map(|(i, [lo, hi])| lo + (((i * 7 + k * 3) % 10) as f64 + 0.5) / 10.0 * (hi - lo))
+                .collect(),
+        );
     }
     starts
 }
@@ -285,13 +352,25 @@ eta = 0.2
     #[test]
     fn rejections_name_key_and_value() {
         let e = problems(&GOOD.replace("[0.5, 0.5]]", "[1.5, 0.2]]"));
-        assert!(e.contains("goals.test[0] = [1.5, 0.2]: outside the reachable workspace"), "{e}");
+        assert!(
+            e.contains("goals.test[0] = [1.5, 0.2]: outside the reachable workspace"),
+            "{e}"
+        );
         let e = problems(&GOOD.replace("[0.3, 0.7]]", "[0.3, 0.7, 0.1]]"));
-        assert!(e.contains("goals.train[1] = [0.3, 0.7, 0.1]: has 3 coordinates"), "{e}");
+        assert!(
+            e.contains("goals.train[1] = [0.3, 0.7, 0.1]: has 3 coordinates"),
+            "{e}"
+        );
         let e = problems(&GOOD.replace("home = [0.3, 1.2]", "home = [0.3, 1.2, 0.0]"));
-        assert!(e.contains("robot.home") && e.contains("has 3 joints, the robot has 2"), "{e}");
+        assert!(
+            e.contains("robot.home") && e.contains("has 3 joints, the robot has 2"),
+            "{e}"
+        );
         let e = problems(&GOOD.replace("[[-3.0, 3.0], [0.0, 3.0]]", "[[-3.0, 3.0]]"));
-        assert!(e.contains("robot.joint_limits has 1 pairs but robot.links has 2 links"), "{e}");
+        assert!(
+            e.contains("robot.joint_limits has 1 pairs but robot.links has 2 links"),
+            "{e}"
+        );
         let e = problems(&GOOD.replace("eta = 0.2", "eta = nan"));
         assert!(e.contains("learning.eta = NaN"), "{e}");
         let e = problems(&GOOD.replace("[0.6, 0.4]", "[inf, 0.4]"));
@@ -301,6 +380,9 @@ eta = 0.2
         let e = problems(&GOOD.replace("kind = \"planar\"", "kind = \"delta\""));
         assert!(e.contains("robot.kind = \"delta\""), "{e}");
         let e = problems(&GOOD.replace("eta = 0.2", "window = 3\nsignal = \"best\""));
-        assert!(e.contains("learning.window = 3") && e.contains("learning.signal = \"best\""), "{e}");
+        assert!(
+            e.contains("learning.window = 3") && e.contains("learning.signal = \"best\""),
+            "{e}"
+        );
     }
 }

@@ -8,11 +8,21 @@ fn main() {
     let run: usize = a[3].parse().unwrap();
     let epochs: usize = a[4].parse().unwrap();
     let r = run_one(&sc, sig, run, epochs, &|| {});
-    let c: Vec<String> = r.curve_val.iter().step_by(epochs / 20).map(|v| format!("{:.1}", v * 1e3)).collect();
+    let c: Vec<String> = r
+        .curve_val
+        .iter()
+        .step_by(epochs / 20)
+        .map(|v| format!("{:.1}", v * 1e3))
+        .collect();
     println!("val curve (mm): {}", c.join(" "));
     let mut idx: Vec<usize> = (0..r.goal_errors.len()).collect();
     idx.sort_by(|x, y| r.goal_errors[*y].partial_cmp(&r.goal_errors[*x]).unwrap());
     for &i in idx.iter().take(5) {
-        println!("goal {:?}: {:.1} mm, {} trials", sc.train[i], r.goal_errors[i] * 1e3, r.selections[i]);
+        println!(
+            "goal {:?}: {:.1} mm, {} trials",
+            sc.train[i],
+            r.goal_errors[i] * 1e3,
+            r.selections[i]
+        );
     }
 }

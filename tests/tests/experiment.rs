@@ -1,0 +1,193 @@
+//! The experiment runner as a user runs it: the real `babble-sim` binary.
+
+use babble_tests::{bin, workspace, TempDir};
+use serde_json::Value;
+use std::process::{Command, Output};
+
+fn sim(args: &[&str]) -> Output {
+    Command::new(bin("babble-sim", "babble-sim"))
+        .args(args)
+        .current_dir(workspace())
+        .output()
+        .expect("run babble-sim")
+}
+
+fn experiment(
+    scenario: &str,
+    signals: &str,
+    runs: &str,
+    epochs: &str,
+    json: &std::path::Path,
+) -> (String, Value) {
+    let out = sim(&[
+        "experiment",
+        "--scenario",
+        scenario,
+        "--signals",
+        signals,
+        "--runs",
+        runs,
+        "--epochs",
+        epochs,
+        "--quiet",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap();
+    (String::from_utf8(out.stdout).unwrap(), v)
+}
+
+#[test]
+fn table_json_and_determinism() {
+    let dir = TempDir::new("exp");
+    let (a, b) = (dir.path().join("a.json"), dir.path().join("b.json"));
+    let (table, ja) = experiment(
+        "sim/scenarios/planar10.toml",
+        "interest,random",
+        "2",
+        "12",
+        &a,
+    );
+    let (_, mut jb) = experiment(
+        "sim/scenarios/planar10.toml",
+        "interest,random",
+        "2",
+        "12",
+        &b,
+    );
+    for key in [
+        "scenario",
+        "runs",
+        "epochs",
+        "signals",
+        "ttests",
+        "samples",
+        "wall_s",
+        "samples_per_second",
+    ] {
+        assert!(ja.get(key).is_some(), "missing key {key}");
+    }
+    assert_eq!(ja["samples"], 2 * 2 * 12 * 100);
+    for s in ["interest", "random"] {
+        let sig = &ja["signals"][s];
+        for key in [
+            "val_rmse_mean_m",
+            "val_rmse_std_m",
+            "test_rmse_mean_m",
+            "curve_val_rmse_m",
+        ] {
+            assert!(sig.get(key).is_some(), "{s}: missing {key}");
+        }
+        let curve = sig["curve_val_rmse_m"].as_array().unwrap();
+        assert_eq!(curve.len(), 12);
+        // Learning happens: the error falls well below where it starts.
+        let (first, last) = (curve[0].as_f64().unwrap(), curve[11].as_f64().unwrap());
+        assert!(last < 0.5 * first, "{s}: {first} -> {last}");
+    }
+    let t = &ja["ttests"][0];
+    assert_eq!(
+        (t["a"].as_str(), t["b"].as_str()),
+        (Some("interest"), Some("random"))
+    );
+    assert!(t["p"].as_f64().unwrap() >= 0.0 && t["p"].as_f64().unwrap() <= 1.0);
+    assert!(table.contains("interest vs random"), "{table}");
+    // Same command, same numbers (timings aside).
+    let mut ja = ja;
+    for j in [&mut ja, &mut jb] {
+        let o = j.as_object_mut().unwrap();
+        o.remove("wall_s");
+        o.remove("samples_per_second");
+    }
+    assert_eq!(ja, jb);
+}
+
+#[test]
+fn a_seed_depends_on_signal_and_run_only() {
+    // Adding a signal to the command does not change another signal's runs.
+    let dir = TempDir::new("seed");
+    let (_, one) = experiment(
+        "sim/scenarios/planar10.toml",
+        "random",
+        "2",
+        "5",
+        &dir.path().join("1.json"),
+    );
+    let (_, two) = experiment(
+        "sim/scenarios/planar10.toml",
+        "progress,random",
+        "2",
+        "5",
+        &dir.path().join("2.json"),
+    );
+    assert_eq!(
+        one["signals"]["random"]["runs_val_rmse_m"],
+        two["signals"]["random"]["runs_val_rmse_m"]
+    );
+}
+
+#[test]
+fn another_arm_runs_from_its_scenario_alone() {
+    let dir = TempDir::new("arm5");
+    let (_, j) = experiment(
+        "sim/scenarios/planar5.toml",
+        "interest",
+        "1",
+        "30",
+        &dir.path().join("p5.json"),
+    );
+    let curve = j["signals"]["interest"]["curve_val_rmse_m"]
+        .as_array()
+        .unwrap();
+    let (first, last) = (curve[0].as_f64().unwrap(), curve[29].as_f64().unwrap());
+    assert!(last < 0.3 * first && last < 0.02, "{first} -> {last}");
+}
+
+#[test]
+fn bad_scenarios_are_refused_with_key_and_value() {
+    let dir = TempDir::new("bad");
+    let good = std::fs::read_to_string(workspace().join("sim/scenarios/planar5.toml")).unwrap();
+    let cases = [
+        (
+            good.replacen("  [0.2250, 0.3897],", "  [2.0, 0.0],", 1),
+            "goals.train[0] = [2.0, 0.0]: outside the reachable workspace",
+        ),
+        (
+            good.replacen("eta = 0.3", "eta = nan", 1),
+            "learning.eta = NaN",
+        ),
+        (
+            good.replacen("[-1.2, 1.2], [-1.2, 1.2]]", "[-1.2, 1.2]]", 1),
+            "robot.joint_limits has 4 pairs but robot.links has 5 links",
+        ),
+        (
+            good.replacen("radius = 0.1", "radius = 0.1\nradius_typo = 2", 1),
+            "unknown field `radius_typo`",
+        ),
+    ];
+    for (i, (text, expect)) in cases.iter().enumerate() {
+        assert_ne!(text, &good, "case {i} did not change the file");
+        let p = dir.path().join(format!("bad{i}.toml"));
+        std::fs::write(&p, text).unwrap();
+        let out = sim(&["check", "--scenario", p.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "case {i} accepted");
+        assert!(
+            err.contains(expect),
+            "case {i}: expected '{expect}' in:\n{err}"
+        );
+    }
+    let out = sim(&[
+        "experiment",
+        "--scenario",
+        "sim/scenarios/planar5.toml",
+        "--signals",
+        "interest,bogus",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown signal 'bogus'"));
+}
