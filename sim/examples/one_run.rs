@@ -7,7 +7,7 @@ fn main() {
     let sig = a[2].parse().unwrap();
     let run: usize = a[3].parse().unwrap();
     let epochs: usize = a[4].parse().unwrap();
-    let r = run_one(&sc, sig, run, epochs, &|| {});
+    let r = run_one(&sc, sig, run, epochs, &|_| {});
     let c: Vec<String> = r
         .curve_val
         .iter()

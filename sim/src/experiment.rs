@@ -67,13 +67,13 @@ fn dist(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// One run: `epochs` epochs of L samples, validation and test after each.
-/// `tick` is called once per epoch (progress).
+/// `tick` is called once per epoch with the validation RMSE (progress).
 pub fn run_one(
     sc: &Scenario,
     signal: Signal,
     run: usize,
     epochs: usize,
-    tick: &(dyn Fn() + Sync),
+    tick: &(dyn Fn(f64) + Sync),
 ) -> RunResult {
     let seed = run_seed(sc.seed, signal, run);
     let mut params = sc.learning.clone();
@@ -117,7 +117,7 @@ pub fn run_one(
         curve_test.push(stats::rmse(&test_true));
         gb.end_epoch(&val_obs).expect("one error per goal");
         goal_errors = val_true;
-        tick();
+        tick(*curve_val.last().unwrap());
     }
     RunResult {
         val_rmse: curve_val.last().copied().unwrap_or(f64::NAN),
@@ -201,15 +201,29 @@ pub fn run_experiment(
     };
     bar.set_style(
         ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:40}] {pos}/{len} run-epochs ({per_sec}, eta {eta})",
+            "{elapsed_precise} [{bar:30}] {pos}/{len} run-epochs, eta {eta}  {msg}",
         )
         .unwrap()
         .progress_chars("=> "),
     );
-    let tick = || bar.inc(1);
+    // Latest validation RMSE of every job, for the progress line.
+    let latest = std::sync::Mutex::new(vec![f64::NAN; jobs.len()]);
     let results: Vec<RunResult> = jobs
         .par_iter()
-        .map(|&(s, r)| run_one(sc, s, r, epochs, &tick))
+        .enumerate()
+        .map(|(j, &(s, r))| {
+            let tick = |rmse: f64| {
+                bar.inc(1);
+                let mut l = latest.lock().unwrap();
+                l[j] = rmse;
+                let live: Vec<f64> = l.iter().copied().filter(|v| !v.is_nan()).collect();
+                bar.set_message(format!(
+                    "val RMSE, mean of the latest epochs: {:.2} mm",
+                    stats::mean(&live) * 1e3
+                ));
+            };
+            run_one(sc, s, r, epochs, &tick)
+        })
         .collect();
     bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
