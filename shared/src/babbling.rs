@@ -254,6 +254,62 @@ impl GoalBabbling {
     pub fn limits(&self) -> &[[f64; 2]] {
         &self.limits
     }
+    /// Adds a training goal (metres); returns its index.
+    pub fn add_goal(&mut self, x: &[f64]) -> Result<usize, BabbleError> {
+        if x.len() != self.llm.input_dim() || x.iter().any(|v| !v.is_finite()) {
+            return Err(BabbleError::Setup(format!(
+                "goal {x:?}: expected {} finite coordinates",
+                self.llm.input_dim()
+            )));
+        }
+        if let Some(i) = self.goals.iter().position(|g| dist(g, x) < 1e-9) {
+            return Ok(i);
+        }
+        self.goals.push(x.to_vec());
+        self.errors.add_goal();
+        Ok(self.goals.len() - 1)
+    }
+
+    /// Removes training goal `i`. x_home and the goal of the path under way
+    /// (or awaiting its evaluation) cannot be removed.
+    pub fn remove_goal(&mut self, i: usize) -> Result<(), BabbleError> {
+        if i >= self.goals.len() {
+            return Err(BabbleError::Setup(format!(
+                "no goal {i}: there are {} goals",
+                self.goals.len()
+            )));
+        }
+        if i == self.home_goal {
+            return Err(BabbleError::Setup(format!(
+                "goal {i} is x_home, which interest-driven GB needs"
+            )));
+        }
+        let busy = (self.path_step < self.path_len && self.path_goal == i)
+            || self.evaluate_goal == Some(i)
+            || self.current_goal == Some(i);
+        if busy {
+            return Err(BabbleError::Setup(format!(
+                "goal {i} is being practised right now; try again in a moment"
+            )));
+        }
+        self.goals.remove(i);
+        self.errors.remove_goal(i);
+        let fix = |g: &mut usize| {
+            if *g > i {
+                *g -= 1
+            }
+        };
+        fix(&mut self.home_goal);
+        fix(&mut self.path_goal);
+        if let Some(g) = self.current_goal.as_mut() {
+            fix(g);
+        }
+        if let Some(g) = self.evaluate_goal.as_mut() {
+            fix(g);
+        }
+        Ok(())
+    }
+
     /// The current per-goal selection scores (interest, or the PMF).
     pub fn scores(&mut self) -> Vec<f64> {
         self.selector.scores(&self.errors).to_vec()
@@ -567,6 +623,21 @@ mod tests {
             assert!(*gb.llm() == before, "evaluations must not train");
         }
         assert_eq!(gb.samples(), 6 * steps as u64);
+    }
+
+    #[test]
+    fn goals_can_be_added_and_removed() {
+        let mut gb = setup(Signal::Interest, false);
+        let n = gb.goals().len();
+        assert_eq!(gb.add_goal(&[0.4, 0.4]).unwrap(), n);
+        assert_eq!(gb.add_goal(&[0.4, 0.4]).unwrap(), n, "duplicates merge");
+        assert!(gb.add_goal(&[f64::NAN, 0.0]).is_err());
+        assert!(gb.remove_goal(gb.home_goal()).is_err());
+        assert!(gb.remove_goal(99).is_err());
+        gb.remove_goal(0).unwrap();
+        assert_eq!(gb.goals().len(), n);
+        assert_eq!(gb.errors().len(), n);
+        run(&mut gb, 3);
     }
 
     #[test]

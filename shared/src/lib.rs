@@ -10,9 +10,12 @@ pub mod grid;
 pub mod interest;
 pub mod llm;
 pub mod noise;
+pub mod novelty;
 pub mod params;
 pub mod path;
 pub mod persist;
+#[cfg(feature = "ipc")]
+pub mod protocol;
 pub mod rng;
 pub mod selection;
 pub mod stats;

@@ -228,6 +228,17 @@ impl Llm {
         self.d.edges.iter().map(Vec::len).sum::<usize>() / 2
     }
 
+    /// Distance from x to the nearest prototype (metres): how far a query
+    /// lies from where the map has been trained.
+    pub fn nearest_distance(&self, x: &[f64]) -> Result<f64, LlmError> {
+        self.check_x(x)?;
+        Ok((0..self.len())
+            .map(|i| self.chi2(x, i))
+            .fold(f64::INFINITY, f64::min)
+            .sqrt()
+            * self.d.radius)
+    }
+
     fn check_x(&self, x: &[f64]) -> Result<(), LlmError> {
         if x.len() != self.d.n {
             return Err(LlmError::Dimension {

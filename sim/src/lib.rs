@@ -5,3 +5,4 @@ pub mod experiment;
 pub mod planar;
 pub mod robot;
 pub mod scenario;
+pub mod serve;

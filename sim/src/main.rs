@@ -44,6 +44,20 @@ enum Cmd {
         #[arg(long)]
         quiet: bool,
     },
+    /// Serve the scenario's arm over iceoryx2 as the robot side for babbled.
+    Serve {
+        #[arg(long)]
+        scenario: PathBuf,
+        /// Service-name prefix (one babble instance per prefix).
+        #[arg(long, default_value = "babble")]
+        prefix: String,
+        /// Execute each command at once and answer it with exactly one state.
+        #[arg(long)]
+        lockstep: bool,
+        /// Observation noise std in metres (default: the scenario's noise_m).
+        #[arg(long)]
+        noise_m: Option<f64>,
+    },
     /// Validate a scenario file and print what it resolves to.
     Check {
         #[arg(long)]
@@ -106,6 +120,30 @@ fn main() -> Result<()> {
                     .with_context(|| format!("writing {}", path.display()))?;
                 eprintln!("wrote {}", path.display());
             }
+        }
+        Cmd::Serve {
+            scenario,
+            prefix,
+            lockstep,
+            noise_m,
+        } => {
+            let sc = Scenario::load(&scenario)?;
+            if let Some(n) = noise_m {
+                if !(n >= 0.0 && n.is_finite()) {
+                    bail!("--noise-m {n}: must be a finite number >= 0 (metres)");
+                }
+            }
+            let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+            for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+                signal_hook::flag::register(sig, stop.clone())?;
+            }
+            let opt = babble_sim::serve::ServeOptions {
+                prefix,
+                lockstep,
+                noise_m,
+                seed: sc.seed,
+            };
+            babble_sim::serve::serve(&sc, &opt, &stop)?;
         }
         Cmd::Check { scenario } => {
             let sc = Scenario::load(&scenario)?;

@@ -48,6 +48,11 @@ struct RobotSection {
     /// Std of Gaussian observation noise per coordinate (metres).
     #[serde(default)]
     noise_m: f64,
+    /// Joint velocity limits (rad/s), one per joint; default 1.0 each.
+    max_velocity: Option<Vec<f64>>,
+    /// Axis-aligned workspace bounds (m), one [low, high] per coordinate;
+    /// default ± the arm's reach.
+    workspace: Option<Vec<Vec<f64>>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -88,6 +93,10 @@ pub struct Scenario {
     pub home: Vec<f64>,
     pub x_home: Vec<f64>,
     pub noise_m: f64,
+    /// Joint velocity limits (rad/s).
+    pub max_velocity: Vec<f64>,
+    /// Workspace bounds (m): goals and queries outside are refused.
+    pub workspace: Vec<[f64; 2]>,
     pub train: Vec<Vec<f64>>,
     pub test: Vec<Vec<f64>>,
     /// x_home was not among the training goals and was appended.
@@ -194,6 +203,40 @@ impl Scenario {
                 f.robot.noise_m
             ));
         }
+        let max_velocity = f.robot.max_velocity.clone().unwrap_or_else(|| vec![1.0; m]);
+        if max_velocity.len() != m {
+            problems.push(format!(
+                "robot.max_velocity has {} values, the robot has {m} joints",
+                max_velocity.len()
+            ));
+        } else if let Some((i, v)) = max_velocity
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !(v.is_finite() && **v > 0.0))
+        {
+            problems.push(format!(
+                "robot.max_velocity[{i}] = {v}: must be a finite number > 0 rad/s"
+            ));
+        }
+        let reach = robot.max_reach();
+        let mut workspace = vec![[-reach, reach]; n];
+        if let Some(ws) = &f.robot.workspace {
+            if ws.len() != n {
+                problems.push(format!(
+                    "robot.workspace has {} pairs, the task space has {n} coordinates",
+                    ws.len()
+                ));
+            } else {
+                for (i, pair) in ws.iter().enumerate() {
+                    if pair.len() != 2 || !pair.iter().all(|v| v.is_finite()) || pair[0] >= pair[1]
+                    {
+                        problems.push(format!("robot.workspace[{i}] = {pair:?}: expected finite [low, high] in metres"));
+                    } else {
+                        workspace[i] = [pair[0], pair[1]];
+                    }
+                }
+            }
+        }
         if f.goals.train.is_empty() {
             problems.push("goals.train = []: at least one training goal is needed".into());
         }
@@ -288,6 +331,8 @@ impl Scenario {
             home: f.robot.home,
             x_home,
             noise_m: f.robot.noise_m,
+            max_velocity,
+            workspace,
             train,
             test: f.goals.test,
             home_added,

@@ -1,0 +1,61 @@
+//! IPC protocol between `babbled`, the robot side and clients (feature `ipc`).
+//!
+//! Plain `#[repr(C)]` messages of fixed capacity (iceoryx2 zero-copy), each
+//! with an explicit type name and the protocol version. Raw messages are
+//! never trusted: [`validate`] is the one place that turns them into checked
+//! values. Service names and QoS are defined once, in [`services`].
+
+pub mod messages;
+pub mod services;
+pub mod validate;
+
+pub use messages::*;
+pub use validate::{ProtocolError, Valid};
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Bumped on any incompatible change of a message layout or meaning.
+pub const PROTOCOL_VERSION: u32 = 1;
+/// Joint capacity of every message.
+pub const MAX_JOINTS: usize = 16;
+/// Task-space capacity of every message.
+pub const MAX_DIM: usize = 3;
+/// Capacity of text fields (reasons, names), bytes of UTF-8.
+pub const TEXT_LEN: usize = 120;
+
+/// Fixed-capacity UTF-8 text, NUL-padded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("babble::Text")]
+pub struct Text {
+    pub bytes: [u8; TEXT_LEN],
+}
+
+impl Text {
+    pub const EMPTY: Text = Text {
+        bytes: [0; TEXT_LEN],
+    };
+
+    /// Truncates at a character boundary if `s` is too long.
+    pub fn new(s: &str) -> Text {
+        let mut t = Text::EMPTY;
+        let mut end = s.len().min(TEXT_LEN);
+        while !s.is_char_boundary(end) {
+            end -= 1;
+        }
+        t.bytes[..end].copy_from_slice(&s.as_bytes()[..end]);
+        t
+    }
+
+    /// The text up to the first NUL; invalid UTF-8 is replaced, never trusted.
+    pub fn as_string(&self) -> String {
+        let end = self.bytes.iter().position(|&b| b == 0).unwrap_or(TEXT_LEN);
+        String::from_utf8_lossy(&self.bytes[..end]).into_owned()
+    }
+}
+
+impl Default for Text {
+    fn default() -> Self {
+        Text::EMPTY
+    }
+}

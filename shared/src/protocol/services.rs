@@ -1,0 +1,121 @@
+//! Service names and QoS, defined once for every process.
+//!
+//! Every data service `P/NAME` has a companion event service `P/NAME/event`
+//! that senders notify after sending, so receivers wait on events instead of
+//! polling (2 cores).
+
+use iceoryx2::prelude::*;
+
+/// Service-name suffixes under the prefix.
+pub const COMMAND: &str = "command";
+pub const STATE: &str = "state";
+pub const DEMO: &str = "demo";
+pub const DEMO_OBSERVED: &str = "demo_observed";
+pub const IK: &str = "ik";
+pub const FK: &str = "fk";
+pub const CONTROL: &str = "control";
+pub const STATUS: &str = "status";
+
+pub fn name(prefix: &str, service: &str) -> Result<ServiceName, String> {
+    let s = format!("{prefix}/{service}");
+    ServiceName::new(&s).map_err(|e| format!("invalid service name '{s}': {e:?}"))
+}
+
+pub fn event_name(prefix: &str, service: &str) -> Result<ServiceName, String> {
+    name(prefix, &format!("{service}/event"))
+}
+
+/// Queue depths. Pub-sub services never block a sender (safe overflow drops
+/// the oldest sample); request-response clients get at most this many
+/// requests in flight.
+pub const STATE_BUFFER: usize = 16;
+pub const COMMAND_BUFFER: usize = 16;
+pub const STATUS_BUFFER: usize = 4;
+pub const MAX_CLIENTS: usize = 32;
+pub const MAX_ACTIVE_REQUESTS: usize = 8;
+pub const MAX_SUBSCRIBERS: usize = 16;
+pub const MAX_NODES: usize = 64;
+
+use core::fmt::Debug;
+use iceoryx2::service::port_factory::{
+    event as ev, publish_subscribe as ps, request_response as rr,
+};
+
+/// Error text for an operator: names the service and the usual causes.
+fn open_error(name: &ServiceName, e: impl Debug) -> String {
+    format!(
+        "cannot open IPC service '{}': {e:?} (another babble version running, or processes of different Unix users? iceoryx2 connects only processes of the same user)",
+        name.as_str()
+    )
+}
+
+/// A publish-subscribe service with babble's QoS.
+pub fn pubsub<S: Service, T: Debug + ZeroCopySend + 'static>(
+    node: &Node<S>,
+    prefix: &str,
+    service: &str,
+    buffer: usize,
+) -> Result<ps::PortFactory<S, T, ()>, String> {
+    let n = name(prefix, service)?;
+    node.service_builder(&n)
+        .publish_subscribe::<T>()
+        .max_publishers(2)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .subscriber_max_buffer_size(buffer)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(|e| open_error(&n, e))
+}
+
+/// A request-response service with babble's QoS.
+pub fn reqresp<
+    S: Service,
+    Req: Debug + ZeroCopySend + 'static,
+    Resp: Debug + ZeroCopySend + 'static,
+>(
+    node: &Node<S>,
+    prefix: &str,
+    service: &str,
+) -> Result<rr::PortFactory<S, Req, (), Resp, ()>, String> {
+    let n = name(prefix, service)?;
+    node.service_builder(&n)
+        .request_response::<Req, Resp>()
+        .max_servers(1)
+        .max_clients(MAX_CLIENTS)
+        .max_active_requests_per_client(MAX_ACTIVE_REQUESTS)
+        .max_response_buffer_size(2)
+        .enable_safe_overflow_for_requests(true)
+        .enable_safe_overflow_for_responses(true)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(|e| open_error(&n, e))
+}
+
+/// The event companion of a data service.
+pub fn event<S: Service>(
+    node: &Node<S>,
+    prefix: &str,
+    service: &str,
+) -> Result<ev::PortFactory<S>, String> {
+    let n = event_name(prefix, service)?;
+    node.service_builder(&n)
+        .event()
+        .max_notifiers(MAX_CLIENTS + 4)
+        .max_listeners(MAX_SUBSCRIBERS)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(|e| open_error(&n, e))
+}
+
+/// A node of babble: iceoryx2's own signal handling off (the programs handle
+/// SIGINT/SIGTERM themselves).
+pub fn node<S: Service>(name: &str) -> Result<Node<S>, String> {
+    let n = NodeName::new(name).map_err(|e| format!("invalid node name '{name}': {e:?}"))?;
+    NodeBuilder::new()
+        .name(&n)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<S>()
+        .map_err(|e| format!("cannot create IPC node '{name}': {e:?} (iceoryx2 connects only processes of the same Unix user)"))
+}

@@ -1,0 +1,144 @@
+//! `babble-sim serve`: the robot side over iceoryx2. Executes joint commands
+//! on the scenario's arm and publishes measured joints and the observed
+//! end-effector position.
+//!
+//! - Lockstep: every command is executed at once and answered by exactly one
+//!   state (same sequence number).
+//! - Real time: each command moves the joints toward the commanded posture,
+//!   limited by the joint velocity limits over the time since the previous
+//!   command; one state per command. Without commands the arm holds still.
+//!
+//! Commands are validated (joint count, finiteness, joint limits); a refused
+//! command is logged and answered with the unchanged posture.
+
+use crate::scenario::Scenario;
+use anyhow::{anyhow, Result};
+use babble::protocol::services::{self, COMMAND, STATE};
+use babble::protocol::validate::{validate, Limits, Valid};
+use babble::protocol::{flags, JointCommand, RobotState};
+use babble::rng::Rng;
+use iceoryx2::port::listener::ListenerWaitError;
+use iceoryx2::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+pub struct ServeOptions {
+    pub prefix: String,
+    pub lockstep: bool,
+    /// Observation noise std (m); `None` = the scenario's.
+    pub noise_m: Option<f64>,
+    pub seed: u64,
+}
+
+pub fn monotonic_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the timespec we own.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()> {
+    let node = services::node::<ipc::Service>("babble-sim").map_err(|e| anyhow!(e))?;
+    let cmd_srv =
+        services::pubsub::<_, JointCommand>(&node, &opt.prefix, COMMAND, services::COMMAND_BUFFER)
+            .map_err(|e| anyhow!(e))?;
+    let state_srv =
+        services::pubsub::<_, RobotState>(&node, &opt.prefix, STATE, services::STATE_BUFFER)
+            .map_err(|e| anyhow!(e))?;
+    let cmd_ev = services::event(&node, &opt.prefix, COMMAND).map_err(|e| anyhow!(e))?;
+    let state_ev = services::event(&node, &opt.prefix, STATE).map_err(|e| anyhow!(e))?;
+    let commands = cmd_srv
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("command subscriber: {e:?}"))?;
+    let states = state_srv
+        .publisher_builder()
+        .create()
+        .map_err(|e| anyhow!("state publisher: {e:?}"))?;
+    let wake = cmd_ev
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow!("command listener: {e:?}"))?;
+    let notify = state_ev
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow!("state notifier: {e:?}"))?;
+
+    let limits = Limits {
+        joints: sc.robot.dof(),
+        dim: sc.robot.dim(),
+        joint_limits: sc.robot.limits(),
+        workspace: &sc.workspace,
+    };
+    let noise = opt.noise_m.unwrap_or(sc.noise_m);
+    let mut rng = Rng::derive(opt.seed, &[0x51]);
+    let mut q = sc.home.clone();
+    let mut x = vec![0.0; sc.robot.dim()];
+    let mut last = Instant::now();
+    let mut refused = 0u64;
+    tracing::info!(prefix = %opt.prefix, lockstep = opt.lockstep, noise_m = noise, "babble-sim serving {}", sc.name);
+    while !stop.load(Ordering::Relaxed) {
+        match wake.timed_wait(|_| {}, Duration::from_millis(50)) {
+            Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+            Err(e) => return Err(anyhow!("waiting for commands: {e:?}")),
+        }
+        while let Some(sample) = commands
+            .receive()
+            .map_err(|e| anyhow!("receiving a command: {e:?}"))?
+        {
+            let cmd = *sample;
+            drop(sample);
+            match validate(&cmd, &limits) {
+                Ok(Valid::Command { q: target, .. }) => {
+                    if opt.lockstep {
+                        q.copy_from_slice(target.as_slice());
+                    } else {
+                        let dt = last.elapsed().as_secs_f64().min(0.1);
+                        for ((qi, t), v) in
+                            q.iter_mut().zip(target.as_slice()).zip(&sc.max_velocity)
+                        {
+                            let step = v * dt;
+                            *qi += (t - *qi).clamp(-step, step);
+                        }
+                    }
+                }
+                Ok(_) => unreachable!("a command validates to a command"),
+                Err(e) => {
+                    refused += 1;
+                    if refused <= 10 || refused.is_power_of_two() {
+                        tracing::warn!(
+                            seq = cmd.seq,
+                            refused,
+                            "refused command: {e}; holding posture"
+                        );
+                    }
+                }
+            }
+            last = Instant::now();
+            sc.robot.fk(&q, &mut x);
+            if noise > 0.0 {
+                for v in x.iter_mut() {
+                    *v += noise * rng.normal();
+                }
+            }
+            let st = RobotState::new(
+                cmd.seq,
+                flags::JOINTS_VALID | flags::POSITION_VALID,
+                &q,
+                &x,
+                monotonic_ns(),
+            );
+            states
+                .send_copy(st)
+                .map_err(|e| anyhow!("sending state: {e:?}"))?;
+            notify
+                .notify()
+                .map_err(|e| anyhow!("notifying state: {e:?}"))?;
+        }
+    }
+    tracing::info!("babble-sim stopping");
+    Ok(())
+}
