@@ -81,6 +81,14 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
     let mut refused = 0u64;
     tracing::info!(prefix = %opt.prefix, lockstep = opt.lockstep, noise_m = noise, "babble-sim serving {}", sc.name);
     while !stop.load(Ordering::Relaxed) {
+        if opt.lockstep {
+            // The daemon's next command usually follows within tens of
+            // microseconds; poll briefly before blocking (lockstep only).
+            let until = Instant::now() + Duration::from_micros(60);
+            while Instant::now() < until && !commands.has_samples().unwrap_or(true) {
+                std::hint::spin_loop();
+            }
+        }
         match wake.timed_wait(|_| {}, Duration::from_millis(50)) {
             Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
             Err(e) => return Err(anyhow!("waiting for commands: {e:?}")),

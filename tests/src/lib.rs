@@ -69,3 +69,207 @@ fn unique() -> u64 {
     static N: AtomicU64 = AtomicU64::new(0);
     N.fetch_add(1, Ordering::Relaxed)
 }
+
+pub mod client {
+    //! A minimal protocol client for tests (babblectl arrives with issue #6).
+
+    use babble::protocol::services::{self, ANSWER, CONTROL, DEMO, FK, IK, QUERY, STATUS};
+    use babble::protocol::*;
+    use iceoryx2::port::client::Client as IoxClient;
+    use iceoryx2::port::listener::Listener;
+    use iceoryx2::port::notifier::Notifier;
+    use iceoryx2::port::subscriber::Subscriber;
+    use iceoryx2::prelude::*;
+    use std::fmt::Debug;
+    use std::time::{Duration, Instant};
+
+    pub struct Client {
+        _node: Node<ipc::Service>,
+        ik: IoxClient<ipc::Service, IkRequest, (), KinematicsAnswer, ()>,
+        fk: IoxClient<ipc::Service, FkRequest, (), KinematicsAnswer, ()>,
+        demo: IoxClient<ipc::Service, Position, (), DemoVerdict, ()>,
+        control: IoxClient<ipc::Service, ControlRequest, (), ControlAnswer, ()>,
+        status: Subscriber<ipc::Service, Status, ()>,
+        query: Notifier<ipc::Service>,
+        answers: Listener<ipc::Service>,
+    }
+
+    impl Client {
+        pub fn new(prefix: &str) -> Client {
+            let node = services::node::<ipc::Service>("babble-test-client").unwrap();
+            let c = Client {
+                ik: services::reqresp::<_, IkRequest, KinematicsAnswer>(&node, prefix, IK)
+                    .unwrap()
+                    .client_builder()
+                    .create()
+                    .unwrap(),
+                fk: services::reqresp::<_, FkRequest, KinematicsAnswer>(&node, prefix, FK)
+                    .unwrap()
+                    .client_builder()
+                    .create()
+                    .unwrap(),
+                demo: services::reqresp::<_, Position, DemoVerdict>(&node, prefix, DEMO)
+                    .unwrap()
+                    .client_builder()
+                    .create()
+                    .unwrap(),
+                control: services::reqresp::<_, ControlRequest, ControlAnswer>(
+                    &node, prefix, CONTROL,
+                )
+                .unwrap()
+                .client_builder()
+                .create()
+                .unwrap(),
+                status: services::pubsub::<_, Status>(
+                    &node,
+                    prefix,
+                    STATUS,
+                    services::STATUS_BUFFER,
+                )
+                .unwrap()
+                .subscriber_builder()
+                .create()
+                .unwrap(),
+                query: services::event(&node, prefix, QUERY)
+                    .unwrap()
+                    .notifier_builder()
+                    .create()
+                    .unwrap(),
+                answers: services::event(&node, prefix, ANSWER)
+                    .unwrap()
+                    .listener_builder()
+                    .create()
+                    .unwrap(),
+                _node: node,
+            };
+            let _ = c.status.receive(); // connect now, so no status is missed later
+            c
+        }
+
+        fn ask<Req: Debug + Copy + ZeroCopySend, Resp: Debug + Copy + ZeroCopySend>(
+            &self,
+            client: &IoxClient<ipc::Service, Req, (), Resp, ()>,
+            req: Req,
+            timeout: Duration,
+        ) -> Option<Resp> {
+            let deadline = Instant::now() + timeout;
+            let pending = client.send_copy(req).unwrap();
+            self.query.notify().unwrap();
+            let mut last_notify = Instant::now();
+            loop {
+                if let Some(r) = pending.receive().unwrap() {
+                    return Some(*r);
+                }
+                if Instant::now() > deadline {
+                    return None;
+                }
+                // The server connects to this client on its next receive();
+                // re-notify so a request sent before that is picked up.
+                if last_notify.elapsed() > Duration::from_millis(100) {
+                    self.query.notify().unwrap();
+                    last_notify = Instant::now();
+                }
+                let _ = self.answers.timed_wait(|_| {}, Duration::from_millis(20));
+            }
+        }
+
+        pub fn ik(&self, x: &[f64]) -> Option<KinematicsAnswer> {
+            let mut r = IkRequest {
+                version: PROTOCOL_VERSION,
+                dim: x.len() as u32,
+                x: [0.0; MAX_DIM],
+                joints_from: 0,
+                solver: solver::DEFAULT,
+                q_from: [0.0; MAX_JOINTS],
+                branch: u32::MAX,
+                _pad: 0,
+            };
+            r.x[..x.len()].copy_from_slice(x);
+            self.ask(&self.ik, r, Duration::from_secs(5))
+        }
+
+        pub fn fk(&self, q: &[f64]) -> Option<KinematicsAnswer> {
+            let mut r = FkRequest {
+                version: PROTOCOL_VERSION,
+                joints: q.len() as u32,
+                q: [0.0; MAX_JOINTS],
+            };
+            r.q[..q.len()].copy_from_slice(q);
+            self.ask(&self.fk, r, Duration::from_secs(5))
+        }
+
+        pub fn demo(&self, x: &[f64]) -> Option<DemoVerdict> {
+            self.ask(&self.demo, Position::new(x), Duration::from_secs(20))
+        }
+
+        pub fn control(&self, op: u32, values: &[f64]) -> Option<ControlAnswer> {
+            let mut r = ControlRequest {
+                version: PROTOCOL_VERSION,
+                op,
+                count: values.len() as u32,
+                index: 0,
+                values: [0.0; MAX_JOINTS],
+                name: Text::EMPTY,
+            };
+            r.values[..values.len()].copy_from_slice(values);
+            self.ask(&self.control, r, Duration::from_secs(10))
+        }
+
+        /// The newest status received within `timeout` that satisfies `f`.
+        pub fn status_where(
+            &self,
+            timeout: Duration,
+            f: impl Fn(&Status) -> bool,
+        ) -> Option<Status> {
+            let deadline = Instant::now() + timeout;
+            while Instant::now() < deadline {
+                while let Some(s) = self.status.receive().unwrap() {
+                    if f(&s) {
+                        return Some(*s);
+                    }
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            None
+        }
+    }
+}
+
+/// A child process killed (SIGTERM, then SIGKILL) on drop.
+pub struct Proc(pub std::process::Child);
+
+impl Proc {
+    /// SIGTERM and wait up to 10 s; the exit status.
+    pub fn terminate(mut self) -> std::process::ExitStatus {
+        // SAFETY: kill(2) on our own child.
+        unsafe { libc::kill(self.0.id() as i32, libc::SIGTERM) };
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+        loop {
+            if let Some(s) = self.0.try_wait().unwrap() {
+                return s;
+            }
+            if std::time::Instant::now() > deadline {
+                let _ = self.0.kill();
+                return self.0.wait().unwrap();
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if let Ok(None) = self.0.try_wait() {
+            // SAFETY: kill(2) on our own child.
+            unsafe { libc::kill(self.0.id() as i32, libc::SIGTERM) };
+            std::thread::sleep(std::time::Duration::from_millis(200));
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
+
+/// A service-name prefix unique to this test process and call.
+pub fn unique_prefix(tag: &str) -> String {
+    format!("babble-test-{tag}-{}-{}", std::process::id(), unique())
+}

@@ -119,3 +119,8 @@ pub fn node<S: Service>(name: &str) -> Result<Node<S>, String> {
         .create::<S>()
         .map_err(|e| format!("cannot create IPC node '{name}': {e:?} (iceoryx2 connects only processes of the same Unix user)"))
 }
+
+/// Event-only services: clients notify QUERY after sending any request; the
+/// daemon notifies ANSWER after any response (clients wait on it).
+pub const QUERY: &str = "query";
+pub const ANSWER: &str = "answer";

@@ -1,0 +1,201 @@
+//! The daemon's link to the robot side: joint commands out, states in.
+//! States are validated in one place (`protocol::validate`) before use.
+
+use anyhow::{anyhow, Result};
+use babble::protocol::services::{self, COMMAND, STATE};
+use babble::protocol::validate::{validate, Joints, Limits, Pos, Valid};
+use babble::protocol::{flags, JointCommand, RobotState};
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use std::time::{Duration, Instant};
+
+/// A validated state.
+#[derive(Debug, Clone, Copy)]
+#[allow(dead_code)] // seq and flags: read by the real-time loop and issue #7's hold logic
+pub struct State {
+    pub seq: u64,
+    pub flags: u32,
+    pub q: Joints,
+    pub x: Pos,
+}
+
+pub struct RobotLink {
+    _node: Node<ipc::Service>,
+    commands: Publisher<ipc::Service, JointCommand, ()>,
+    command_event: Notifier<ipc::Service>,
+    states: Subscriber<ipc::Service, RobotState, ()>,
+    state_event: Listener<ipc::Service>,
+    joint_limits: Vec<[f64; 2]>,
+    workspace: Vec<[f64; 2]>,
+    refused: u64,
+    pub latest: Option<State>,
+}
+
+pub fn monotonic_ns() -> u64 {
+    babble_sim::serve::monotonic_ns()
+}
+
+impl RobotLink {
+    pub fn open(prefix: &str, joint_limits: &[[f64; 2]], workspace: &[[f64; 2]]) -> Result<Self> {
+        let node = services::node::<ipc::Service>("babbled-loop").map_err(|e| anyhow!(e))?;
+        let cs =
+            services::pubsub::<_, JointCommand>(&node, prefix, COMMAND, services::COMMAND_BUFFER)
+                .map_err(|e| anyhow!(e))?;
+        let ss = services::pubsub::<_, RobotState>(&node, prefix, STATE, services::STATE_BUFFER)
+            .map_err(|e| anyhow!(e))?;
+        let ce = services::event(&node, prefix, COMMAND).map_err(|e| anyhow!(e))?;
+        let se = services::event(&node, prefix, STATE).map_err(|e| anyhow!(e))?;
+        Ok(RobotLink {
+            commands: cs
+                .publisher_builder()
+                .create()
+                .map_err(|e| anyhow!("command publisher: {e:?}"))?,
+            command_event: ce
+                .notifier_builder()
+                .create()
+                .map_err(|e| anyhow!("command notifier: {e:?}"))?,
+            states: ss
+                .subscriber_builder()
+                .create()
+                .map_err(|e| anyhow!("state subscriber: {e:?}"))?,
+            state_event: se
+                .listener_builder()
+                .create()
+                .map_err(|e| anyhow!("state listener: {e:?}"))?,
+            _node: node,
+            joint_limits: joint_limits.to_vec(),
+            workspace: workspace.to_vec(),
+            refused: 0,
+            latest: None,
+        })
+    }
+
+    pub fn send(&self, seq: u64, mode: u32, q: &[f64]) -> Result<()> {
+        self.commands
+            .send_copy(JointCommand::new(seq, mode, q, monotonic_ns()))
+            .map_err(|e| anyhow!("sending a command: {e:?}"))?;
+        self.command_event
+            .notify()
+            .map_err(|e| anyhow!("notifying a command: {e:?}"))?;
+        Ok(())
+    }
+
+    /// Drains received states (validated) into `latest`; returns the newest
+    /// one whose sequence number is `seq`, if it arrived.
+    fn drain(&mut self, seq: Option<u64>) -> Result<Option<State>> {
+        let limits = Limits {
+            joints: self.joint_limits.len(),
+            dim: self.workspace.len(),
+            joint_limits: &self.joint_limits,
+            workspace: &self.workspace,
+        };
+        let mut hit = None;
+        while let Some(sample) = self
+            .states
+            .receive()
+            .map_err(|e| anyhow!("receiving a state: {e:?}"))?
+        {
+            match validate(&*sample, &limits) {
+                Ok(Valid::State {
+                    seq: s,
+                    flags: f,
+                    q: Some(q),
+                    x: Some(x),
+                    ..
+                }) => {
+                    let st = State {
+                        seq: s,
+                        flags: f,
+                        q,
+                        x,
+                    };
+                    self.latest = Some(st);
+                    if seq == Some(s) {
+                        hit = Some(st);
+                    }
+                }
+                Ok(Valid::State { flags: f, .. }) => {
+                    if f & (flags::ESTOP | flags::DISABLED) != 0 {
+                        tracing::warn!("robot reports e-stop or disabled (flags {f:#x})");
+                    }
+                }
+                Ok(_) => {}
+                Err(e) => {
+                    self.refused += 1;
+                    if self.refused <= 10 || self.refused.is_power_of_two() {
+                        tracing::warn!(
+                            refused = self.refused,
+                            "ignored a malformed robot state: {e}"
+                        );
+                    }
+                }
+            }
+        }
+        Ok(hit)
+    }
+
+    /// Waits up to `timeout` for the state answering command `seq`. With
+    /// `spin`, first polls for that long before blocking (lockstep only: the
+    /// robot answers within microseconds; a futex wake-up costs more).
+    pub fn wait_for(
+        &mut self,
+        seq: u64,
+        timeout: Duration,
+        spin: Duration,
+    ) -> Result<Option<State>> {
+        let deadline = Instant::now() + timeout;
+        if !spin.is_zero() {
+            let until = Instant::now() + spin;
+            while Instant::now() < until && !self.states.has_samples().unwrap_or(true) {
+                std::hint::spin_loop();
+            }
+        }
+        loop {
+            if let Some(st) = self.drain(Some(seq))? {
+                return Ok(Some(st));
+            }
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return Ok(None);
+            }
+            match self
+                .state_event
+                .timed_wait(|_| {}, left.min(Duration::from_millis(20)))
+            {
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                Err(e) => return Err(anyhow!("waiting for robot states: {e:?}")),
+            }
+        }
+    }
+
+    /// Connects to the robot: repeats command `seq` (posture `q`) until a
+    /// state answers it. Samples sent before the robot's subscriber connected
+    /// are lost, hence the repetition.
+    pub fn handshake(
+        &mut self,
+        seq: u64,
+        q: &[f64],
+        timeout: Duration,
+        stop: &dyn Fn() -> bool,
+    ) -> Result<State> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if stop() {
+                return Err(anyhow!("stopped while waiting for the robot"));
+            }
+            self.send(seq, babble::protocol::mode::EXPLOIT, q)?;
+            if let Some(st) = self.wait_for(seq, Duration::from_millis(100), Duration::ZERO)? {
+                return Ok(st);
+            }
+            if Instant::now() > deadline {
+                return Err(anyhow!(
+                    "no robot answered within {:.0} s: start `babble-sim serve` (or the Baxter adapter) with the same --prefix, or run babbled with --sim",
+                    timeout.as_secs_f64()
+                ));
+            }
+        }
+    }
+}

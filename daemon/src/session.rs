@@ -1,0 +1,239 @@
+//! The learning session the control loop drives: interest-driven Goal
+//! Babbling (scheme 1 of SPEC §3.7, switchable parts per scenario), then at
+//! every epoch end the validation and test goals executed on the robot with
+//! noise-free commands (counted, not trained on), then OEMR. Demonstrated
+//! goals get one noise-free try and a novelty verdict (§4.2).
+//!
+//! No IPC here: the loop asks for the next command and reports what the
+//! robot observed. The same sequence of learner calls as the offline runner
+//! makes, so a lockstep run reproduces the runner's numbers.
+
+use babble::novelty::{five_numbers, novelty};
+use babble::protocol::mode;
+use babble::stats::rmse;
+use babble::{BabbleError, GoalBabbling};
+use std::collections::VecDeque;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    Babble,
+    Validate(usize),
+    Test(usize),
+    Demo,
+}
+
+/// A demonstrated goal waiting for its try; `id` identifies the request.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DemoTry {
+    pub id: u64,
+    pub goal: Vec<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Verdict {
+    Known {
+        error_m: f64,
+    },
+    Novel {
+        error_m: f64,
+        nd: f64,
+        nnd: f64,
+        added_as_goal: usize,
+    },
+    /// No error statistics yet (before the first validation).
+    NoStatistics,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    Epoch {
+        epoch: u64,
+        samples: u64,
+        val_rmse_m: f64,
+        test_rmse_m: f64,
+    },
+    Demo {
+        id: u64,
+        goal: Vec<f64>,
+        verdict: Verdict,
+    },
+}
+
+pub struct Session {
+    pub gb: GoalBabbling,
+    test: Vec<Vec<f64>>,
+    phase: Phase,
+    val_errors: Vec<f64>,
+    test_errors: Vec<f64>,
+    /// Validation errors of the latest epoch (novelty statistics).
+    last_val_errors: Vec<f64>,
+    pub val_rmse_m: f64,
+    pub test_rmse_m: f64,
+    demos: VecDeque<DemoTry>,
+    current_demo: Option<DemoTry>,
+    command: Vec<f64>,
+    command_mode: u32,
+}
+
+fn dist(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
+}
+
+impl Session {
+    pub fn new(gb: GoalBabbling, test: Vec<Vec<f64>>) -> Self {
+        let m = gb.llm().output_dim();
+        Session {
+            gb,
+            test,
+            phase: Phase::Babble,
+            val_errors: Vec::new(),
+            test_errors: Vec::new(),
+            last_val_errors: Vec::new(),
+            val_rmse_m: f64::NAN,
+            test_rmse_m: f64::NAN,
+            demos: VecDeque::new(),
+            current_demo: None,
+            command: vec![0.0; m],
+            command_mode: mode::SAMPLE,
+        }
+    }
+
+    /// Queues a demonstrated goal (already validated) for its noise-free try.
+    pub fn demo(&mut self, d: DemoTry) {
+        self.demos.push_back(d);
+    }
+
+    /// Whether the learner state is at a clean point to checkpoint (no
+    /// command outstanding, not inside an epoch-end validation).
+    pub fn at_safe_point(&self) -> bool {
+        self.phase == Phase::Babble
+    }
+
+    /// The next command (radians) and what it is for (`protocol::mode`).
+    pub fn next_command(&mut self) -> (&[f64], u32) {
+        if self.phase == Phase::Babble && !self.gb.pending_is_evaluation() {
+            if let Some(d) = self.demos.pop_front() {
+                self.phase = Phase::Demo;
+                self.command = self.gb.estimate(&d.goal).expect("demo goals are validated");
+                self.current_demo = Some(d);
+                self.command_mode = mode::EXPLOIT;
+                return (&self.command, self.command_mode);
+            }
+        }
+        match self.phase {
+            Phase::Babble => {
+                let q = self.gb.next_command();
+                self.command.copy_from_slice(q);
+                self.command_mode = if self.gb.pending_is_evaluation() {
+                    mode::EXPLOIT
+                } else {
+                    mode::SAMPLE
+                };
+            }
+            Phase::Validate(i) => {
+                let g = self.gb.goals()[i].clone();
+                self.command = self.gb.estimate(&g).expect("goals are validated");
+                self.command_mode = mode::EXPLOIT;
+            }
+            Phase::Test(i) => {
+                self.command = self
+                    .gb
+                    .estimate(&self.test[i])
+                    .expect("goals are validated");
+                self.command_mode = mode::EXPLOIT;
+            }
+            Phase::Demo => {}
+        }
+        (&self.command, self.command_mode)
+    }
+
+    /// What the robot observed (metres) after the last command.
+    pub fn observe(&mut self, x: &[f64]) -> Result<Option<Event>, BabbleError> {
+        match self.phase {
+            Phase::Babble => {
+                if self.gb.observe(x)?.epoch_done {
+                    self.val_errors.clear();
+                    self.test_errors.clear();
+                    self.phase = Phase::Validate(0);
+                }
+                Ok(None)
+            }
+            Phase::Validate(i) => {
+                self.val_errors.push(dist(x, &self.gb.goals()[i]));
+                if i + 1 < self.gb.goals().len() {
+                    self.phase = Phase::Validate(i + 1);
+                    Ok(None)
+                } else if !self.test.is_empty() {
+                    self.phase = Phase::Test(0);
+                    Ok(None)
+                } else {
+                    self.finish_epoch()
+                }
+            }
+            Phase::Test(i) => {
+                self.test_errors.push(dist(x, &self.test[i]));
+                if i + 1 < self.test.len() {
+                    self.phase = Phase::Test(i + 1);
+                    Ok(None)
+                } else {
+                    self.finish_epoch()
+                }
+            }
+            Phase::Demo => {
+                self.phase = Phase::Babble;
+                let d = self.current_demo.take().expect("a demo try was under way");
+                let error_m = dist(x, &d.goal);
+                let verdict = self.verdict(&d.goal, error_m)?;
+                Ok(Some(Event::Demo {
+                    id: d.id,
+                    goal: d.goal,
+                    verdict,
+                }))
+            }
+        }
+    }
+
+    fn finish_epoch(&mut self) -> Result<Option<Event>, BabbleError> {
+        self.gb.end_epoch(&self.val_errors)?;
+        self.val_rmse_m = rmse(&self.val_errors);
+        self.test_rmse_m = if self.test_errors.is_empty() {
+            f64::NAN
+        } else {
+            rmse(&self.test_errors)
+        };
+        self.last_val_errors = self.val_errors.clone();
+        self.phase = Phase::Babble;
+        Ok(Some(Event::Epoch {
+            epoch: self.gb.epoch(),
+            samples: self.gb.samples(),
+            val_rmse_m: self.val_rmse_m,
+            test_rmse_m: self.test_rmse_m,
+        }))
+    }
+
+    /// Novelty against the five-number summary of the latest validation
+    /// errors on G_train (Eq. 4.4–4.8). Until the extrinsic phase lands
+    /// (issue #4), a novel goal joins G_train, so the interest (RE is high
+    /// for it) drives practice toward it.
+    fn verdict(&mut self, goal: &[f64], error_m: f64) -> Result<Verdict, BabbleError> {
+        let Some(summary) = five_numbers(&self.last_val_errors) else {
+            return Ok(Verdict::NoStatistics);
+        };
+        let e_max = self.last_val_errors.iter().copied().fold(error_m, f64::max);
+        let n = novelty(error_m, &summary, e_max);
+        if !n.novel {
+            return Ok(Verdict::Known { error_m });
+        }
+        let added_as_goal = self.gb.add_goal(goal)?;
+        Ok(Verdict::Novel {
+            error_m,
+            nd: n.degree,
+            nnd: n.normalised,
+            added_as_goal,
+        })
+    }
+}
