@@ -24,13 +24,15 @@ pub struct State {
 
 pub struct RobotLink {
     _node: Node<ipc::Service>,
-    commands: Publisher<ipc::Service, JointCommand, ()>,
+    commands: Option<Publisher<ipc::Service, JointCommand, ()>>,
     command_event: Notifier<ipc::Service>,
     states: Subscriber<ipc::Service, RobotState, ()>,
     state_event: Listener<ipc::Service>,
     joint_limits: Vec<[f64; 2]>,
     workspace: Vec<[f64; 2]>,
     refused: u64,
+    fresh: bool,
+    fresh_flag_from_drain: bool,
     pub latest: Option<State>,
 }
 
@@ -40,6 +42,16 @@ pub fn monotonic_ns() -> u64 {
 
 impl RobotLink {
     pub fn open(prefix: &str, joint_limits: &[[f64; 2]], workspace: &[[f64; 2]]) -> Result<Self> {
+        Self::open_with(prefix, joint_limits, workspace, true)
+    }
+
+    /// `publish`: false for a link that only reads states (real-time loop).
+    pub fn open_with(
+        prefix: &str,
+        joint_limits: &[[f64; 2]],
+        workspace: &[[f64; 2]],
+        publish: bool,
+    ) -> Result<Self> {
         let node = services::node::<ipc::Service>("babbled-loop").map_err(|e| anyhow!(e))?;
         let cs =
             services::pubsub::<_, JointCommand>(&node, prefix, COMMAND, services::COMMAND_BUFFER)
@@ -49,10 +61,15 @@ impl RobotLink {
         let ce = services::event(&node, prefix, COMMAND).map_err(|e| anyhow!(e))?;
         let se = services::event(&node, prefix, STATE).map_err(|e| anyhow!(e))?;
         Ok(RobotLink {
-            commands: cs
-                .publisher_builder()
-                .create()
-                .map_err(|e| anyhow!("command publisher: {e:?}"))?,
+            commands: if publish {
+                Some(
+                    cs.publisher_builder()
+                        .create()
+                        .map_err(|e| anyhow!("command publisher: {e:?}"))?,
+                )
+            } else {
+                None
+            },
             command_event: ce
                 .notifier_builder()
                 .create()
@@ -69,13 +86,23 @@ impl RobotLink {
             joint_limits: joint_limits.to_vec(),
             workspace: workspace.to_vec(),
             refused: 0,
+            fresh: false,
+            fresh_flag_from_drain: false,
             latest: None,
         })
     }
 
     pub fn send(&self, seq: u64, mode: u32, q: &[f64]) -> Result<()> {
-        self.commands
-            .send_copy(JointCommand::new(seq, mode, q, monotonic_ns()))
+        self.send_command(JointCommand::new(seq, mode, q, monotonic_ns()))
+    }
+
+    /// Sends a prepared command. (iceoryx2 0.10 allocates one `Arc` per
+    /// loaned sample, so the real-time loop sends through [`outbox`].)
+    pub fn send_command(&self, c: JointCommand) -> Result<()> {
+        let Some(p) = &self.commands else {
+            return Err(anyhow!("this link only reads states"));
+        };
+        p.send_copy(c)
             .map_err(|e| anyhow!("sending a command: {e:?}"))?;
         self.command_event
             .notify()
@@ -93,6 +120,7 @@ impl RobotLink {
             workspace: &self.workspace,
         };
         let mut hit = None;
+        self.fresh_flag_from_drain = false;
         while let Some(sample) = self
             .states
             .receive()
@@ -135,6 +163,17 @@ impl RobotLink {
             }
         }
         Ok(hit)
+    }
+
+    /// Non-blocking: takes every state received so far into `latest`.
+    pub fn poll(&mut self) -> Result<()> {
+        self.fresh = self.drain(None)?.is_some() || self.fresh_flag_from_drain;
+        Ok(())
+    }
+
+    /// Whether the last `poll` received at least one valid state.
+    pub fn fresh(&self) -> bool {
+        self.fresh
     }
 
     /// Waits up to `timeout` for the state answering command `seq`. With
@@ -198,4 +237,41 @@ impl RobotLink {
             }
         }
     }
+}
+
+/// The non-real-time side of command output: waits to be unparked, then
+/// publishes every queued command (ros2_control's RealtimePublisher pattern).
+pub fn outbox(
+    prefix: &str,
+    queue: &crossbeam::queue::ArrayQueue<JointCommand>,
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<()> {
+    let node = services::node::<ipc::Service>("babbled-outbox").map_err(|e| anyhow!(e))?;
+    let publisher =
+        services::pubsub::<_, JointCommand>(&node, prefix, COMMAND, services::COMMAND_BUFFER)
+            .map_err(|e| anyhow!(e))?
+            .publisher_builder()
+            .create()
+            .map_err(|e| anyhow!("command publisher: {e:?}"))?;
+    let notifier = services::event(&node, prefix, COMMAND)
+        .map_err(|e| anyhow!(e))?
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow!("command notifier: {e:?}"))?;
+    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+        std::thread::park_timeout(Duration::from_millis(50));
+        let mut sent = false;
+        while let Some(c) = queue.pop() {
+            publisher
+                .send_copy(c)
+                .map_err(|e| anyhow!("sending a command: {e:?}"))?;
+            sent = true;
+        }
+        if sent {
+            notifier
+                .notify()
+                .map_err(|e| anyhow!("notifying a command: {e:?}"))?;
+        }
+    }
+    Ok(())
 }

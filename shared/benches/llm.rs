@@ -5,7 +5,9 @@
 //! prediction is measured alongside as the reference the cut-off replaces.
 
 use babble::llm::{Llm, Scratch};
-use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion};
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+
+use std::hint::black_box;
 
 const R: f64 = 0.1;
 

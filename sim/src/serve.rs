@@ -6,7 +6,8 @@
 //!   state (same sequence number).
 //! - Real time: each command moves the joints toward the commanded posture,
 //!   limited by the joint velocity limits over the time since the previous
-//!   command; one state per command. Without commands the arm holds still.
+//!   command; one state per command. Without commands the arm holds still and
+//!   its state is streamed at 10 Hz (sequence number 0).
 //!
 //! Commands are validated (joint count, finiteness, joint limits); a refused
 //! command is logged and answered with the unchanged posture.
@@ -79,6 +80,7 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
     let mut x = vec![0.0; sc.robot.dim()];
     let mut last = Instant::now();
     let mut refused = 0u64;
+    let mut last_published = Instant::now();
     tracing::info!(prefix = %opt.prefix, lockstep = opt.lockstep, noise_m = noise, "babble-sim serving {}", sc.name);
     while !stop.load(Ordering::Relaxed) {
         if opt.lockstep {
@@ -145,6 +147,26 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
             notify
                 .notify()
                 .map_err(|e| anyhow!("notifying state: {e:?}"))?;
+            last_published = Instant::now();
+        }
+        // Real time: stream the held posture at 10 Hz while no commands come,
+        // so a controller can see where the arm is before commanding it.
+        if !opt.lockstep && last_published.elapsed() >= Duration::from_millis(100) {
+            sc.robot.fk(&q, &mut x);
+            let st = RobotState::new(
+                0,
+                flags::JOINTS_VALID | flags::POSITION_VALID,
+                &q,
+                &x,
+                monotonic_ns(),
+            );
+            states
+                .send_copy(st)
+                .map_err(|e| anyhow!("sending state: {e:?}"))?;
+            notify
+                .notify()
+                .map_err(|e| anyhow!("notifying state: {e:?}"))?;
+            last_published = Instant::now();
         }
     }
     tracing::info!("babble-sim stopping");

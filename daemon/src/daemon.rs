@@ -1,0 +1,318 @@
+//! What both loop modes share: the learning session, requests from the query
+//! thread, status publishing, model snapshots and checkpoints. Owned by one
+//! thread (the lockstep loop, or the learner thread in real-time mode).
+
+use crate::checkpoint;
+use crate::loopstats::LoopStats;
+use crate::queries::{control_answer, demo_verdict, Model, SharedModel, ToLoop};
+use crate::session::{DemoTry, Event, Session, Verdict};
+use anyhow::{anyhow, Result};
+use babble::protocol::services::{self, STATUS};
+use babble::protocol::validate::Control;
+use babble::protocol::{
+    answer, run_mode, verdict, DemoVerdict, Status, Text, MAX_DIM, MAX_JOINTS, PROTOCOL_VERSION,
+};
+use crossbeam::channel::{Receiver, Sender};
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::prelude::*;
+use std::path::PathBuf;
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// Period of automatic checkpoints (fsync costs milliseconds); also on
+/// `save` and at a clean stop. Issue #7 adds the sample log.
+const CHECKPOINT_EVERY: Duration = Duration::from_secs(5);
+const STATUS_EVERY: Duration = Duration::from_millis(250);
+const SNAPSHOT_EVERY: Duration = Duration::from_millis(5);
+
+pub struct Daemon {
+    pub sess: Session,
+    pub state_dir: PathBuf,
+    pub max_epochs: Option<u64>,
+    pub paused: bool,
+    pub reason: String,
+    pub last_demo: String,
+    pub q_now: Vec<f64>,
+    pub x_now: Vec<f64>,
+    pub rate_hz: f64,
+    pub stats: Arc<LoopStats>,
+    joint_limits: Vec<[f64; 2]>,
+    model: SharedModel,
+    from_queries: Receiver<ToLoop>,
+    verdicts: Sender<(u64, DemoVerdict)>,
+    _node: Node<ipc::Service>,
+    status_pub: Publisher<ipc::Service, Status, ()>,
+    status_ev: Notifier<ipc::Service>,
+    last_status: Instant,
+    last_snapshot: Instant,
+    last_checkpoint: Instant,
+}
+
+pub struct Wiring {
+    pub prefix: String,
+    pub state_dir: PathBuf,
+    pub max_epochs: Option<u64>,
+    pub joint_limits: Vec<[f64; 2]>,
+    pub model: SharedModel,
+    pub from_queries: Receiver<ToLoop>,
+    pub verdicts: Sender<(u64, DemoVerdict)>,
+    pub stats: Arc<LoopStats>,
+    pub rate_hz: f64,
+}
+
+impl Daemon {
+    pub fn new(sess: Session, w: Wiring, q_now: Vec<f64>, x_now: Vec<f64>) -> Result<Self> {
+        let node = services::node::<ipc::Service>("babbled-status").map_err(|e| anyhow!(e))?;
+        let status_pub =
+            services::pubsub::<_, Status>(&node, &w.prefix, STATUS, services::STATUS_BUFFER)
+                .map_err(|e| anyhow!(e))?
+                .publisher_builder()
+                .create()
+                .map_err(|e| anyhow!("status publisher: {e:?}"))?;
+        let status_ev = services::event(&node, &w.prefix, STATUS)
+            .map_err(|e| anyhow!(e))?
+            .notifier_builder()
+            .create()
+            .map_err(|e| anyhow!("status notifier: {e:?}"))?;
+        let now = Instant::now();
+        Ok(Daemon {
+            sess,
+            state_dir: w.state_dir,
+            max_epochs: w.max_epochs,
+            paused: false,
+            reason: String::new(),
+            last_demo: String::new(),
+            q_now,
+            x_now,
+            rate_hz: w.rate_hz,
+            stats: w.stats,
+            joint_limits: w.joint_limits,
+            model: w.model,
+            from_queries: w.from_queries,
+            verdicts: w.verdicts,
+            _node: node,
+            status_pub,
+            status_ev,
+            last_status: now - STATUS_EVERY,
+            last_snapshot: now,
+            last_checkpoint: now,
+        })
+    }
+
+    pub fn mode(&self) -> u32 {
+        if self.paused {
+            run_mode::PAUSED
+        } else if !self.stats.robot_connected.load(Ordering::Relaxed) {
+            run_mode::HOLD
+        } else {
+            run_mode::INTRINSIC
+        }
+    }
+
+    pub fn status(&self, mode: u32) -> Status {
+        let st = &self.stats;
+        let mut s = Status {
+            version: PROTOCOL_VERSION,
+            mode,
+            epoch: self.sess.gb.epoch(),
+            samples: self.sess.gb.samples(),
+            val_rmse_m: self.sess.val_rmse_m,
+            test_rmse_m: self.sess.test_rmse_m,
+            prototypes: self.sess.gb.llm().len() as u32,
+            units: 0,
+            branch: 0,
+            robot_connected: st.robot_connected.load(Ordering::Relaxed) as u32,
+            joints: self.q_now.len().min(MAX_JOINTS) as u32,
+            dim: self.x_now.len().min(MAX_DIM) as u32,
+            q: [0.0; MAX_JOINTS],
+            x: [0.0; MAX_DIM],
+            rate_hz: self.rate_hz,
+            period_p50_us: st.period.quantile(0.5) as f64 / 1e3,
+            period_p99_us: st.period.quantile(0.99) as f64 / 1e3,
+            lateness_p99_us: if st.lateness.count() > 0 {
+                st.lateness.quantile(0.99) as f64 / 1e3
+            } else {
+                f64::NAN
+            },
+            overruns: st.overruns(),
+            ticks: st.ticks(),
+            reason: Text::new(&self.reason),
+            last_demo: Text::new(&self.last_demo),
+        };
+        s.q[..s.joints as usize].copy_from_slice(&self.q_now[..s.joints as usize]);
+        s.x[..s.dim as usize].copy_from_slice(&self.x_now[..s.dim as usize]);
+        s
+    }
+
+    pub fn publish_status(&mut self, mode: u32) -> Status {
+        let s = self.status(mode);
+        let _ = self.status_pub.send_copy(s);
+        let _ = self.status_ev.notify();
+        self.last_status = Instant::now();
+        s
+    }
+
+    /// Periodic work: status at ≥ 2 Hz, model snapshot for the queries.
+    pub fn tick(&mut self) {
+        if self.last_status.elapsed() >= STATUS_EVERY {
+            self.publish_status(self.mode());
+        }
+        if self.last_snapshot.elapsed() >= SNAPSHOT_EVERY {
+            self.model.store(Arc::new(Model {
+                llm: self.sess.gb.llm().clone(),
+                joint_limits: self.joint_limits.clone(),
+            }));
+            self.last_snapshot = Instant::now();
+        }
+    }
+
+    /// Requests from the query thread; call at safe points only.
+    pub fn handle_requests(&mut self) {
+        while let Ok(msg) = self.from_queries.try_recv() {
+            match msg {
+                ToLoop::Demo { id, goal } => self.sess.demo(DemoTry { id, goal }),
+                ToLoop::Control(c, reply) => {
+                    let a = self.control(c);
+                    let _ = reply.send(a);
+                }
+            }
+        }
+    }
+
+    fn control(&mut self, c: Control) -> babble::protocol::ControlAnswer {
+        match c {
+            Control::Pause => {
+                self.paused = true;
+                tracing::info!("paused by a client");
+                control_answer(answer::OK, "paused", &[])
+            }
+            Control::Resume => {
+                self.paused = false;
+                tracing::info!("resumed by a client");
+                control_answer(answer::OK, "resumed", &[])
+            }
+            Control::Save => match checkpoint::save(&self.state_dir, &self.sess.gb) {
+                Ok(()) => control_answer(
+                    answer::OK,
+                    &format!("saved {}", checkpoint::path(&self.state_dir).display()),
+                    &[],
+                ),
+                Err(e) => control_answer(answer::REJECTED, &format!("save failed: {e:#}"), &[]),
+            },
+            Control::SetHome { .. } => control_answer(
+                answer::UNAVAILABLE,
+                "solution branches (home postures) arrive with the OARBF, issue #5",
+                &[],
+            ),
+            Control::AddGoal(x) => match self.sess.gb.add_goal(x.as_slice()) {
+                Ok(i) => control_answer(answer::OK, &format!("goal {i}"), &[i as f64]),
+                Err(e) => control_answer(answer::REJECTED, &e.to_string(), &[]),
+            },
+            Control::RemoveGoal(i) => match self.sess.gb.remove_goal(i as usize) {
+                Ok(()) => control_answer(answer::OK, &format!("removed goal {i}"), &[]),
+                Err(e) => control_answer(answer::REJECTED, &e.to_string(), &[]),
+            },
+            Control::ListGoals => {
+                let flat: Vec<f64> = self.sess.gb.goals().iter().flatten().copied().collect();
+                control_answer(
+                    answer::OK,
+                    &format!("{} goals", self.sess.gb.goals().len()),
+                    &flat,
+                )
+            }
+        }
+    }
+
+    /// Feeds one observation to the learner; returns true when the daemon
+    /// should stop (--max-epochs reached).
+    pub fn observe(&mut self, x: &[f64]) -> Result<bool> {
+        match self
+            .sess
+            .observe(x)
+            .map_err(|e| anyhow!("learner refused an observation: {e}"))?
+        {
+            None => Ok(false),
+            Some(Event::Epoch {
+                epoch,
+                samples,
+                val_rmse_m,
+                test_rmse_m,
+            }) => {
+                tracing::info!(
+                    epoch,
+                    samples,
+                    prototypes = self.sess.gb.llm().len(),
+                    "epoch {epoch}: validation RMSE {:.2} mm, test RMSE {:.2} mm",
+                    val_rmse_m * 1e3,
+                    test_rmse_m * 1e3
+                );
+                self.publish_status(self.mode());
+                if self.last_checkpoint.elapsed() >= CHECKPOINT_EVERY {
+                    if let Err(e) = checkpoint::save(&self.state_dir, &self.sess.gb) {
+                        tracing::error!("checkpoint failed: {e:#}");
+                    }
+                    self.last_checkpoint = Instant::now();
+                }
+                if self.max_epochs.is_some_and(|m| epoch >= m) {
+                    tracing::info!("reached --max-epochs {epoch}; stopping");
+                    return Ok(true);
+                }
+                Ok(false)
+            }
+            Some(Event::Demo {
+                id,
+                goal,
+                verdict: v,
+            }) => {
+                let msg = match &v {
+                    Verdict::Known { error_m } => {
+                        self.last_demo = format!("{goal:?}: known ({:.1} mm)", error_m * 1e3);
+                        demo_verdict(
+                            verdict::KNOWN,
+                            *error_m,
+                            0.0,
+                            0.0,
+                            "reached already: exploiting, nothing to learn",
+                        )
+                    }
+                    Verdict::Novel {
+                        error_m,
+                        nd,
+                        nnd,
+                        added_as_goal,
+                    } => {
+                        self.last_demo = format!(
+                            "{goal:?}: novel ({:.1} mm, ND {nd:.2}, NND {nnd:.2})",
+                            error_m * 1e3
+                        );
+                        demo_verdict(
+                            verdict::NOVEL,
+                            *error_m,
+                            *nd,
+                            *nnd,
+                            &format!("novel: added as training goal {added_as_goal}"),
+                        )
+                    }
+                    Verdict::NoStatistics => {
+                        self.last_demo = format!("{goal:?}: no statistics yet");
+                        demo_verdict(verdict::REJECTED, f64::NAN, 0.0, 0.0, "no error statistics yet (first epoch not finished); demonstrate again shortly")
+                    }
+                };
+                tracing::info!("demonstrated goal {}", self.last_demo);
+                let _ = self.verdicts.send((id, msg));
+                Ok(false)
+            }
+        }
+    }
+
+    /// Final status and checkpoint on a clean stop.
+    pub fn finish(&mut self) -> Result<Status> {
+        let s = self.publish_status(run_mode::STOPPED);
+        if self.sess.at_safe_point() {
+            checkpoint::save(&self.state_dir, &self.sess.gb)?;
+        }
+        Ok(s)
+    }
+}

@@ -1,0 +1,63 @@
+//! Lockstep mode: one command, one state, as fast as the robot answers (the
+//! sim in lockstep). For tests, benchmarks and demonstrations; no pacing.
+
+use crate::daemon::Daemon;
+use crate::robot::RobotLink;
+use anyhow::Result;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// How long to poll for the robot's answer before blocking: the robot
+/// answers within microseconds, a futex wake-up costs more.
+const SPIN: Duration = Duration::from_micros(30);
+
+pub fn run(d: &mut Daemon, link: &mut RobotLink, mut seq: u64, stop: &AtomicBool) -> Result<()> {
+    let mut last_tick = Instant::now();
+    d.stats.robot_connected.store(true, Ordering::Relaxed);
+    while !stop.load(Ordering::Relaxed) {
+        if d.sess.at_safe_point() {
+            d.handle_requests();
+        }
+        d.tick();
+        if d.paused {
+            std::thread::sleep(Duration::from_millis(20));
+            continue;
+        }
+        let (q, mode) = {
+            let (q, m) = d.sess.next_command();
+            (q.to_vec(), m)
+        };
+        seq += 1;
+        link.send(seq, mode, &q)?;
+        let st = loop {
+            if let Some(st) = link.wait_for(seq, Duration::from_secs(1), SPIN)? {
+                break st;
+            }
+            if stop.load(Ordering::Relaxed) {
+                return Ok(());
+            }
+            if d.stats.robot_connected.swap(false, Ordering::Relaxed) {
+                d.reason =
+                    "robot silent: no state for 1 s; holding and re-sending the last command"
+                        .into();
+                tracing::warn!("{}", d.reason);
+                d.publish_status(d.mode());
+            }
+            link.send(seq, mode, &q)?;
+        };
+        if !d.stats.robot_connected.swap(true, Ordering::Relaxed) {
+            d.reason.clear();
+            tracing::info!("robot answers again; resuming");
+        }
+        let now = Instant::now();
+        d.stats.period.record((now - last_tick).as_nanos() as u64);
+        d.stats.ticks.fetch_add(1, Ordering::Relaxed);
+        last_tick = now;
+        d.q_now.copy_from_slice(st.q.as_slice());
+        d.x_now.copy_from_slice(st.x.as_slice());
+        if d.observe(st.x.as_slice())? {
+            break;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,29 @@
+//! Control-loop statistics shared lock-free between the loop (writer) and
+//! the status publisher (reader).
+
+use crate::histogram::Histogram;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+#[derive(Default)]
+pub struct LoopStats {
+    /// Measured period between consecutive cycles (ns).
+    pub period: Histogram,
+    /// Wake-up lateness after the absolute deadline (ns).
+    pub lateness: Histogram,
+    pub overruns: AtomicU64,
+    pub ticks: AtomicU64,
+    /// Allocations by the loop thread after its warm-up (must stay 0).
+    pub allocations_after_warmup: AtomicU64,
+    pub robot_connected: AtomicBool,
+    /// The loop runs with SCHED_FIFO.
+    pub realtime_scheduling: AtomicBool,
+}
+
+impl LoopStats {
+    pub fn overruns(&self) -> u64 {
+        self.overruns.load(Ordering::Relaxed)
+    }
+    pub fn ticks(&self) -> u64 {
+        self.ticks.load(Ordering::Relaxed)
+    }
+}

@@ -1,0 +1,69 @@
+//! babbled's real-time mode against the real-time sim (real processes).
+//! Functional checks only; timing figures come from bench/loop.sh.
+
+use babble::protocol::{answer, run_mode};
+use babble_tests::client::Client;
+use babble_tests::{bin, unique_prefix, workspace, Proc, TempDir};
+use serde_json::Value;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+#[test]
+fn realtime_loop_learns_and_allocates_nothing() {
+    let dir = TempDir::new("rt");
+    let prefix = unique_prefix("rt");
+    let status_out = dir.path().join("status.json");
+    bin("babble-sim", "babble-sim");
+    let d = Proc(
+        Command::new(bin("babbled", "babbled"))
+            .args([
+                "--scenario",
+                "sim/scenarios/planar10.toml",
+                "--prefix",
+                &prefix,
+                "--rate-hz",
+                "200",
+                "--sim",
+                "--state-dir",
+            ])
+            .arg(dir.path().join("state"))
+            .arg("--status-out")
+            .arg(&status_out)
+            .current_dir(workspace())
+            .env("RUST_LOG", "warn")
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let c = Client::new(&prefix);
+    // Samples arrive once the arm has moved to and settled on each target.
+    let s = c
+        .status_where(Duration::from_secs(60), |s| s.samples >= 10)
+        .expect("no samples learned in real-time mode");
+    assert_eq!(s.mode, run_mode::INTRINSIC);
+    assert_eq!(s.rate_hz, 200.0);
+    // Queries are served while the loop runs.
+    let a = c.ik(&[0.0, 0.6]).unwrap();
+    assert_eq!(a.status, answer::OK);
+    std::thread::sleep(Duration::from_secs(2));
+    assert!(d.terminate().success());
+    let j: Value = serde_json::from_str(&std::fs::read_to_string(&status_out).unwrap()).unwrap();
+    let lp = &j["loop"];
+    assert!(lp["ticks"].as_u64().unwrap() > 400, "{lp}");
+    assert_eq!(
+        lp["allocations_after_warmup"], 0,
+        "the control loop allocated: {lp}"
+    );
+    assert!(j["samples"].as_u64().unwrap() >= 10);
+    // The commanded postures stayed within the joint limits.
+    let q: Vec<f64> = j["q"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert!(
+        q[0].abs() <= 3.1416 && q[1..].iter().all(|v| v.abs() <= 1.5708),
+        "{q:?}"
+    );
+}
