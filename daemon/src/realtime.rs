@@ -314,9 +314,24 @@ pub fn control_loop(
 pub fn learn(d: &mut Daemon, sh: &Shared) -> Result<()> {
     let mut outstanding = false;
     let mut unsettled = 0u64;
+    let mut overruns_seen = 0u64;
+    let mut last_overrun_check = std::time::Instant::now();
     while !sh.stop.load(Ordering::Relaxed) {
         std::thread::park_timeout(Duration::from_millis(20));
         d.tick();
+        // Overrun bursts: logged here, at most once a second, never by the loop.
+        if last_overrun_check.elapsed() >= Duration::from_secs(1) {
+            let o = sh.stats.overruns();
+            if o > overruns_seen {
+                tracing::warn!(
+                    new = o - overruns_seen,
+                    total = o,
+                    "control loop missed cycles"
+                );
+            }
+            overruns_seen = o;
+            last_overrun_check = std::time::Instant::now();
+        }
         if let Some(obs) = sh.to_learner.pop() {
             outstanding = false;
             if !obs.settled {

@@ -9,13 +9,14 @@
 //!   command; one state per command. Without commands the arm holds still and
 //!   its state is streamed at 10 Hz (sequence number 0).
 //!
-//! Commands are validated (joint count, finiteness, joint limits); a refused
-//! command is logged and answered with the unchanged posture.
+//! Commands are validated (version, joint count, finiteness); a refused one
+//! is logged and answered with the unchanged posture. A finite command beyond
+//! a joint limit is clamped to the limits (and logged).
 
 use crate::scenario::Scenario;
 use anyhow::{anyhow, Result};
 use babble::protocol::services::{self, COMMAND, STATE};
-use babble::protocol::validate::{validate, Limits, Valid};
+use babble::protocol::validate::{validate, Limits, ProtocolError, Valid};
 use babble::protocol::{flags, JointCommand, RobotState};
 use babble::rng::Rng;
 use iceoryx2::port::listener::ListenerWaitError;
@@ -116,6 +117,32 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
                     }
                 }
                 Ok(_) => unreachable!("a command validates to a command"),
+                Err(ProtocolError::JointLimit { .. }) => {
+                    // Finite and of the right size, but beyond a limit: the
+                    // arm goes as far as its limits allow.
+                    refused += 1;
+                    if refused <= 10 || refused.is_power_of_two() {
+                        tracing::warn!(
+                            seq = cmd.seq,
+                            clamped = refused,
+                            "command outside the joint limits; clamped"
+                        );
+                    }
+                    let n = q.len();
+                    let mut target = cmd.q;
+                    for (t, [lo, hi]) in target[..n].iter_mut().zip(sc.robot.limits()) {
+                        *t = t.clamp(*lo, *hi);
+                    }
+                    if opt.lockstep {
+                        q.copy_from_slice(&target[..n]);
+                    } else {
+                        let dt = last.elapsed().as_secs_f64().min(0.1);
+                        for ((qi, t), v) in q.iter_mut().zip(&target[..n]).zip(&sc.max_velocity) {
+                            let step = v * dt;
+                            *qi += (t - *qi).clamp(-step, step);
+                        }
+                    }
+                }
                 Err(e) => {
                     refused += 1;
                     if refused <= 10 || refused.is_power_of_two() {
