@@ -225,6 +225,27 @@ fn run(args: Args) -> Result<()> {
             Ok(h)
         };
 
+    // Once the arm is at its start posture: the learner (x_home observed
+    // there), the model snapshot, the query thread and the daemon state.
+    let start_daemon = |saved,
+                        chans,
+                        q: &[f64],
+                        x: &[f64]|
+     -> Result<(Daemon, std::thread::JoinHandle<Result<()>>)> {
+        let gb = new_learner(&sc, saved, x)?;
+        let model = Arc::new(ArcSwap::from_pointee(Model {
+            llm: gb.llm().clone(),
+            joint_limits: sc.robot.limits().to_vec(),
+        }));
+        let handle = start_queries(model.clone(), chans)?;
+        let d = Daemon::new(
+            Session::new(gb, sc.test.clone()),
+            wiring(model),
+            q.to_vec(),
+            x.to_vec(),
+        )?;
+        Ok((d, handle))
+    };
     let (mut d, qthread, rt) = if args.lockstep {
         let mut link = robot::RobotLink::open(&args.prefix, sc.robot.limits(), &sc.workspace)?;
         let st = link.handshake(
@@ -234,18 +255,7 @@ fn run(args: Args) -> Result<()> {
             &|| stop.load(Ordering::Relaxed),
         )?;
         tracing::info!("robot connected on prefix '{}' (lockstep)", args.prefix);
-        let gb = new_learner(&sc, saved, st.x.as_slice())?;
-        let model = Arc::new(ArcSwap::from_pointee(Model {
-            llm: gb.llm().clone(),
-            joint_limits: sc.robot.limits().to_vec(),
-        }));
-        let q = start_queries(model.clone(), chans)?;
-        let mut d = Daemon::new(
-            Session::new(gb, sc.test.clone()),
-            wiring(model),
-            st.q.as_slice().to_vec(),
-            st.x.as_slice().to_vec(),
-        )?;
+        let (mut d, q) = start_daemon(saved, chans, st.q.as_slice(), st.x.as_slice())?;
         let r = lockstep::run(&mut d, &mut link, 1, &stop);
         (d, q, r.map(|_| None))
     } else {
@@ -309,18 +319,7 @@ fn run(args: Args) -> Result<()> {
             args.prefix,
             args.rate_hz
         );
-        let gb = new_learner(&sc, saved, first.x.as_slice())?;
-        let model = Arc::new(ArcSwap::from_pointee(Model {
-            llm: gb.llm().clone(),
-            joint_limits: sc.robot.limits().to_vec(),
-        }));
-        let q = start_queries(model.clone(), chans)?;
-        let mut d = Daemon::new(
-            Session::new(gb, sc.test.clone()),
-            wiring(model),
-            first.q.as_slice().to_vec(),
-            first.x.as_slice().to_vec(),
-        )?;
+        let (mut d, q) = start_daemon(saved, chans, first.q.as_slice(), first.x.as_slice())?;
         let r = realtime::learn(&mut d, &sh);
         (d, q, r.map(|_| Some((rt, outbox))))
     };

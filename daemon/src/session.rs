@@ -10,6 +10,7 @@
 
 use babble::novelty::{five_numbers, novelty};
 use babble::protocol::mode;
+use babble::stats::distance as dist;
 use babble::stats::rmse;
 use babble::{BabbleError, GoalBabbling};
 use std::collections::VecDeque;
@@ -73,14 +74,6 @@ pub struct Session {
     current_demo: Option<DemoTry>,
     command: Vec<f64>,
     command_mode: u32,
-}
-
-fn dist(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y) * (x - y))
-        .sum::<f64>()
-        .sqrt()
 }
 
 impl Session {

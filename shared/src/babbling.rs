@@ -25,6 +25,7 @@ use crate::params::{LearningParams, TrialError};
 use crate::path;
 use crate::rng::Rng;
 use crate::selection::{GoalSelection, Selector};
+use crate::stats::distance as dist;
 use crate::weights::gb_weight;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -123,14 +124,6 @@ impl PartialEq for GoalBabbling {
             && self.evaluate_goal == o.evaluate_goal
             && self.pending_evaluation == o.pending_evaluation
     }
-}
-
-fn dist(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y) * (x - y))
-        .sum::<f64>()
-        .sqrt()
 }
 
 /// Clamps q to the joint limits in place; non-finite entries go to the

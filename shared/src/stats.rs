@@ -3,6 +3,15 @@
 use serde::{Deserialize, Serialize};
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
+/// Euclidean distance ‖a − b‖ (metres for positions).
+pub fn distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
+}
+
 /// RMSE = sqrt(mean ‖eᵢ‖²) of distances eᵢ (metres); 0 for an empty set.
 pub fn rmse(errors: &[f64]) -> f64 {
     if errors.is_empty() {

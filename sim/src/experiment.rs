@@ -4,6 +4,7 @@
 
 use crate::scenario::Scenario;
 use babble::rng::Rng;
+use babble::stats::distance as dist;
 use babble::stats::{self, TTest};
 use babble::{GoalBabbling, Signal};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -56,14 +57,6 @@ fn errors_on(
         }
     }
     (truth, observed)
-}
-
-fn dist(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y) * (x - y))
-        .sum::<f64>()
-        .sqrt()
 }
 
 /// One run: `epochs` epochs of L samples, validation and test after each.

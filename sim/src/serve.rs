@@ -16,7 +16,7 @@
 use crate::scenario::Scenario;
 use anyhow::{anyhow, Result};
 use babble::protocol::services::{self, COMMAND, STATE};
-use babble::protocol::validate::{validate, Limits, ProtocolError, Valid};
+use babble::protocol::validate::{validate, Joints, Limits, ProtocolError, Valid};
 use babble::protocol::{flags, JointCommand, RobotState};
 use babble::rng::Rng;
 use iceoryx2::port::listener::ListenerWaitError;
@@ -102,20 +102,9 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
         {
             let cmd = *sample;
             drop(sample);
-            match validate(&cmd, &limits) {
-                Ok(Valid::Command { q: target, .. }) => {
-                    if opt.lockstep {
-                        q.copy_from_slice(target.as_slice());
-                    } else {
-                        let dt = last.elapsed().as_secs_f64().min(0.1);
-                        for ((qi, t), v) in
-                            q.iter_mut().zip(target.as_slice()).zip(&sc.max_velocity)
-                        {
-                            let step = v * dt;
-                            *qi += (t - *qi).clamp(-step, step);
-                        }
-                    }
-                }
+            // Where the command asks the arm to go; None: refused, hold.
+            let target = match validate(&cmd, &limits) {
+                Ok(Valid::Command { q: target, .. }) => Some(target),
                 Ok(_) => unreachable!("a command validates to a command"),
                 Err(ProtocolError::JointLimit { .. }) => {
                     // Finite and of the right size, but beyond a limit: the
@@ -129,19 +118,11 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
                         );
                     }
                     let n = q.len();
-                    let mut target = cmd.q;
-                    for (t, [lo, hi]) in target[..n].iter_mut().zip(sc.robot.limits()) {
-                        *t = t.clamp(*lo, *hi);
+                    let mut t = cmd.q;
+                    for (v, [lo, hi]) in t[..n].iter_mut().zip(sc.robot.limits()) {
+                        *v = v.clamp(*lo, *hi);
                     }
-                    if opt.lockstep {
-                        q.copy_from_slice(&target[..n]);
-                    } else {
-                        let dt = last.elapsed().as_secs_f64().min(0.1);
-                        for ((qi, t), v) in q.iter_mut().zip(&target[..n]).zip(&sc.max_velocity) {
-                            let step = v * dt;
-                            *qi += (t - *qi).clamp(-step, step);
-                        }
-                    }
+                    Some(Joints::from_slice(&t[..n]))
                 }
                 Err(e) => {
                     refused += 1;
@@ -151,6 +132,18 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
                             refused,
                             "refused command: {e}; holding posture"
                         );
+                    }
+                    None
+                }
+            };
+            if let Some(target) = target {
+                if opt.lockstep {
+                    q.copy_from_slice(target.as_slice());
+                } else {
+                    let dt = last.elapsed().as_secs_f64().min(0.1);
+                    for ((qi, t), v) in q.iter_mut().zip(target.as_slice()).zip(&sc.max_velocity) {
+                        let step = v * dt;
+                        *qi += (t - *qi).clamp(-step, step);
                     }
                 }
             }
