@@ -319,6 +319,14 @@ pub fn learn(d: &mut Daemon, sh: &Shared) -> Result<()> {
     while !sh.stop.load(Ordering::Relaxed) {
         std::thread::park_timeout(Duration::from_millis(20));
         d.tick();
+        let connected = sh.stats.robot_connected.load(Ordering::Relaxed);
+        if !connected && d.reason.is_empty() {
+            d.reason = "robot silent: no state for 0.5 s; holding (no commands sent)".into();
+            tracing::warn!("{}", d.reason);
+        } else if connected && !d.reason.is_empty() {
+            tracing::info!("robot answers again; resuming");
+            d.reason.clear();
+        }
         // Overrun bursts: logged here, at most once a second, never by the loop.
         if last_overrun_check.elapsed() >= Duration::from_secs(1) {
             let o = sh.stats.overruns();
