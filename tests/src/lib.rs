@@ -14,27 +14,27 @@ pub fn workspace() -> PathBuf {
         .to_path_buf()
 }
 
-/// Path to a workspace binary, building its package once per test process.
-pub fn bin(package: &str, name: &str) -> PathBuf {
-    static BUILT: OnceLock<std::sync::Mutex<Vec<String>>> = OnceLock::new();
+/// Path to a workspace binary. The first call in a test process builds all
+/// workspace binaries (the same feature resolution as `cargo test
+/// --workspace`, so an up-to-date tree is not rebuilt). `package` names the
+/// binary's crate, for the reader.
+pub fn bin(_package: &str, name: &str) -> PathBuf {
+    static BUILT: OnceLock<()> = OnceLock::new();
     let exe = std::env::current_exe().unwrap();
     // target/<profile>/deps/<test> → target/<profile>
     let profile_dir = exe.parent().unwrap().parent().unwrap().to_path_buf();
     let release = profile_dir.file_name().is_some_and(|n| n == "release");
-    let built = BUILT.get_or_init(Default::default);
-    let mut built = built.lock().unwrap();
-    if !built.iter().any(|b| b == name) {
+    BUILT.get_or_init(|| {
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let mut cmd = Command::new(cargo);
-        cmd.args(["build", "-q", "-p", package, "--bin", name])
+        cmd.args(["build", "-q", "--workspace", "--bins"])
             .current_dir(workspace());
         if release {
             cmd.arg("--release");
         }
         let status = cmd.status().expect("run cargo build");
-        assert!(status.success(), "building {name} failed");
-        built.push(name.to_string());
-    }
+        assert!(status.success(), "building the workspace binaries failed");
+    });
     let path = profile_dir.join(name);
     assert!(path.exists(), "{} missing after build", path.display());
     path
