@@ -173,6 +173,10 @@ impl Daemon {
         while let Ok(msg) = self.from_queries.try_recv() {
             match msg {
                 ToLoop::Demo { id, goal } => self.sess.demo(DemoTry { id, goal }),
+                ToLoop::DemoRefused { reason } => {
+                    tracing::warn!("{reason}");
+                    self.last_demo = reason;
+                }
                 ToLoop::Control(c, reply) => {
                     let a = self.control(c);
                     let _ = reply.send(a);

@@ -30,7 +30,14 @@ pub type SharedModel = Arc<ArcSwap<Model>>;
 /// Requests the loop must handle (it owns the learner).
 pub enum ToLoop {
     Control(Control, Sender<ControlAnswer>),
-    Demo { id: u64, goal: Vec<f64> },
+    Demo {
+        id: u64,
+        goal: Vec<f64>,
+    },
+    /// An observed demonstration refused by validation (for status/logs).
+    DemoRefused {
+        reason: String,
+    },
 }
 
 pub struct Channels {
@@ -169,6 +176,15 @@ pub fn run(
                 .server_builder()
                 .create()
                 .map_err(|e| format!("control server: {e:?}"))?;
+        let observed = services::pubsub::<_, Position>(
+            &node,
+            &prefix,
+            services::DEMO_OBSERVED,
+            services::STATE_BUFFER,
+        )?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| format!("demo_observed subscriber: {e:?}"))?;
         let wake = services::event(&node, &prefix, QUERY)?
             .listener_builder()
             .create()
@@ -177,9 +193,11 @@ pub fn run(
             .notifier_builder()
             .create()
             .map_err(|e| format!("answer notifier: {e:?}"))?;
-        Ok((node, ik_srv, fk_srv, demo_srv, ctl_srv, wake, answered))
+        Ok((
+            node, ik_srv, fk_srv, demo_srv, ctl_srv, observed, wake, answered,
+        ))
     };
-    let (_node, ik_srv, fk_srv, demo_srv, ctl_srv, wake, answered) = match setup() {
+    let (_node, ik_srv, fk_srv, demo_srv, ctl_srv, observed, wake, answered) = match setup() {
         Ok(v) => {
             let _ = ready.send(Ok(()));
             v
@@ -300,6 +318,31 @@ pub fn run(
             req.send_copy(a)
                 .map_err(|e| anyhow!("control answer: {e:?}"))?;
             sent = true;
+        }
+        // Goals the robot's perception saw a human reach: handled like demo
+        // requests, the verdict goes to status and logs (nobody waits).
+        while let Some(p) = observed
+            .receive()
+            .map_err(|e| anyhow!("demo_observed receive: {e:?}"))?
+        {
+            let msg = match validate(&*p, &limits) {
+                Ok(Valid::Goal(g)) => {
+                    let id = next_id;
+                    next_id += 1;
+                    ToLoop::Demo {
+                        id,
+                        goal: g.as_slice().to_vec(),
+                    }
+                }
+                Ok(_) => unreachable!("a position validates to a goal"),
+                Err(e) => ToLoop::DemoRefused {
+                    reason: format!(
+                        "observed demonstration {:?} rejected: {e}",
+                        &p.x[..(p.dim as usize).min(MAX_DIM)]
+                    ),
+                },
+            };
+            let _ = ch.to_loop.try_send(msg);
         }
         while let Ok((id, v)) = ch.verdicts.try_recv() {
             if let Some(pos) = waiting.iter().position(|(i, _)| *i == id) {

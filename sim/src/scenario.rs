@@ -32,6 +32,18 @@ struct File {
     goals: GoalsSection,
     #[serde(default)]
     learning: LearningSection,
+    /// Goals a human demonstrates, as the robot's perception observes them.
+    #[serde(default)]
+    demos: Vec<DemoSection>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DemoSection {
+    /// Position (m).
+    goal: Vec<f64>,
+    /// Observed once the daemon has finished this many epochs.
+    epoch: u64,
 }
 
 fn default_seed() -> u64 {
@@ -99,6 +111,9 @@ pub struct Scenario {
     pub workspace: Vec<[f64; 2]>,
     pub train: Vec<Vec<f64>>,
     pub test: Vec<Vec<f64>>,
+    /// Demonstrated goals (position in m, epoch when observed). They are not
+    /// checked against the workspace: the daemon judges them.
+    pub demos: Vec<(Vec<f64>, u64)>,
     /// x_home was not among the training goals and was appended.
     pub home_added: bool,
     pub learning: LearningParams,
@@ -270,6 +285,17 @@ impl Scenario {
                 }
             }
         }
+        for (i, d) in f.demos.iter().enumerate() {
+            if d.goal.len() != n {
+                problems.push(format!(
+                    "demos[{i}].goal = {:?}: has {} coordinates, the task space has {n}",
+                    d.goal,
+                    d.goal.len()
+                ));
+            } else {
+                finite(&format!("demos[{i}].goal"), &d.goal, &mut problems);
+            }
+        }
         let mut learning = LearningParams::default();
         let l = &f.learning;
         macro_rules! take {
@@ -335,6 +361,7 @@ impl Scenario {
             workspace,
             train,
             test: f.goals.test,
+            demos: f.demos.iter().map(|d| (d.goal.clone(), d.epoch)).collect(),
             home_added,
             learning,
         })

@@ -68,6 +68,7 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
         .notifier_builder()
         .create()
         .map_err(|e| anyhow!("state notifier: {e:?}"))?;
+    let demos = DemoSchedule::new(&node, sc, &opt.prefix)?;
 
     let limits = Limits {
         joints: sc.robot.dof(),
@@ -84,6 +85,9 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
     let mut last_published = Instant::now();
     tracing::info!(prefix = %opt.prefix, lockstep = opt.lockstep, noise_m = noise, "babble-sim serving {}", sc.name);
     while !stop.load(Ordering::Relaxed) {
+        if let Some(d) = &demos {
+            d.poll()?;
+        }
         if opt.lockstep {
             // The daemon's next command usually follows within tens of
             // microseconds; poll briefly before blocking (lockstep only).
@@ -191,4 +195,81 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
     }
     tracing::info!("babble-sim stopping");
     Ok(())
+}
+
+/// The robot's perception of a human: publishes the scenario's `[[demos]]`
+/// on `demo_observed` once the daemon's status reports their epoch.
+struct DemoSchedule {
+    pending: std::cell::RefCell<Vec<(Vec<f64>, u64)>>,
+    status: iceoryx2::port::subscriber::Subscriber<ipc::Service, babble::protocol::Status, ()>,
+    publisher: iceoryx2::port::publisher::Publisher<ipc::Service, babble::protocol::Position, ()>,
+    wake: iceoryx2::port::notifier::Notifier<ipc::Service>,
+}
+
+impl DemoSchedule {
+    fn new(node: &Node<ipc::Service>, sc: &Scenario, prefix: &str) -> Result<Option<Self>> {
+        if sc.demos.is_empty() {
+            return Ok(None);
+        }
+        let status = services::pubsub::<_, babble::protocol::Status>(
+            node,
+            prefix,
+            services::STATUS,
+            services::STATUS_BUFFER,
+        )
+        .map_err(|e| anyhow!(e))?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("status subscriber: {e:?}"))?;
+        let publisher = services::pubsub::<_, babble::protocol::Position>(
+            node,
+            prefix,
+            services::DEMO_OBSERVED,
+            services::STATE_BUFFER,
+        )
+        .map_err(|e| anyhow!(e))?
+        .publisher_builder()
+        .create()
+        .map_err(|e| anyhow!("demo_observed publisher: {e:?}"))?;
+        let wake = services::event(node, prefix, services::QUERY)
+            .map_err(|e| anyhow!(e))?
+            .notifier_builder()
+            .create()
+            .map_err(|e| anyhow!("query notifier: {e:?}"))?;
+        Ok(Some(DemoSchedule {
+            pending: std::cell::RefCell::new(sc.demos.clone()),
+            status,
+            publisher,
+            wake,
+        }))
+    }
+
+    fn poll(&self) -> Result<()> {
+        let mut epoch = None;
+        while let Some(s) = self
+            .status
+            .receive()
+            .map_err(|e| anyhow!("status receive: {e:?}"))?
+        {
+            epoch = Some(s.epoch);
+        }
+        let Some(epoch) = epoch else { return Ok(()) };
+        let mut pending = self.pending.borrow_mut();
+        let due: Vec<Vec<f64>> = pending
+            .iter()
+            .filter(|(_, e)| *e <= epoch)
+            .map(|(g, _)| g.clone())
+            .collect();
+        pending.retain(|(_, e)| *e > epoch);
+        for g in due {
+            tracing::info!(epoch, "a human demonstrates goal {g:?}");
+            self.publisher
+                .send_copy(babble::protocol::Position::new(&g))
+                .map_err(|e| anyhow!("demo_observed send: {e:?}"))?;
+            self.wake
+                .notify()
+                .map_err(|e| anyhow!("query notify: {e:?}"))?;
+        }
+        Ok(())
+    }
 }

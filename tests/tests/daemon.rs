@@ -263,3 +263,43 @@ fn a_corrupt_checkpoint_is_refused_by_name() {
         "{err}"
     );
 }
+
+#[test]
+fn observed_demonstrations_are_judged_like_client_demos() {
+    let dir = TempDir::new("obs");
+    let prefix = unique_prefix("obs");
+    // planar10 plus a demonstration schedule played by the sim (the robot's
+    // perception of a human): one far outside the learned region, one
+    // outside the workspace bounds.
+    let base = std::fs::read_to_string(workspace().join(SCENARIO)).unwrap();
+    let scenario = dir.path().join("demo.toml");
+    std::fs::write(&scenario, format!("{base}\n[[demos]]\ngoal = [0.95, 0.1]\nepoch = 3\n\n[[demos]]\ngoal = [3.0, 0.0]\nepoch = 4\n")).unwrap();
+    let log = dir.path().join("daemon.log");
+    bin("babble-sim", "babble-sim");
+    let d = Proc(
+        Command::new(bin("babbled", "babbled"))
+            .arg("--scenario")
+            .arg(&scenario)
+            .args(["--prefix", &prefix, "--lockstep", "--sim", "--state-dir"])
+            .arg(dir.path().join("state"))
+            .current_dir(workspace())
+            .env("RUST_LOG", "info")
+            .stderr(std::fs::File::create(&log).unwrap())
+            .spawn()
+            .unwrap(),
+    );
+    let c = Client::new(&prefix);
+    c.status_where(Duration::from_secs(60), |s| {
+        s.last_demo.as_string().contains("rejected")
+    })
+    .expect("the out-of-bounds demonstration was not judged");
+    let goals = c.control(op::LIST_GOALS, &[]).unwrap().reason.as_string();
+    assert_eq!(
+        goals, "34 goals",
+        "the novel demonstration should have joined G_train"
+    );
+    assert!(d.terminate().success());
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(text.contains("[0.95, 0.1]: novel"), "{text}");
+    assert!(text.contains("outside the workspace bounds"), "{text}");
+}
