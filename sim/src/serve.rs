@@ -83,6 +83,29 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
     let mut last = Instant::now();
     let mut refused = 0u64;
     let mut last_published = Instant::now();
+    // One state: measured joints and the observed (noisy) end-effector position.
+    let mut publish = |seq: u64, q: &[f64]| -> Result<()> {
+        sc.robot.fk(q, &mut x);
+        if noise > 0.0 {
+            for v in x.iter_mut() {
+                *v += noise * rng.normal();
+            }
+        }
+        let st = RobotState::new(
+            seq,
+            flags::JOINTS_VALID | flags::POSITION_VALID,
+            q,
+            &x,
+            monotonic_ns(),
+        );
+        states
+            .send_copy(st)
+            .map_err(|e| anyhow!("sending state: {e:?}"))?;
+        notify
+            .notify()
+            .map_err(|e| anyhow!("notifying state: {e:?}"))?;
+        Ok(())
+    };
     tracing::info!(prefix = %opt.prefix, lockstep = opt.lockstep, noise_m = noise, "babble-sim serving {}", sc.name);
     while !stop.load(Ordering::Relaxed) {
         if let Some(d) = &demos {
@@ -152,44 +175,13 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
                 }
             }
             last = Instant::now();
-            sc.robot.fk(&q, &mut x);
-            if noise > 0.0 {
-                for v in x.iter_mut() {
-                    *v += noise * rng.normal();
-                }
-            }
-            let st = RobotState::new(
-                cmd.seq,
-                flags::JOINTS_VALID | flags::POSITION_VALID,
-                &q,
-                &x,
-                monotonic_ns(),
-            );
-            states
-                .send_copy(st)
-                .map_err(|e| anyhow!("sending state: {e:?}"))?;
-            notify
-                .notify()
-                .map_err(|e| anyhow!("notifying state: {e:?}"))?;
+            publish(cmd.seq, &q)?;
             last_published = Instant::now();
         }
         // Real time: stream the held posture at 10 Hz while no commands come,
         // so a controller can see where the arm is before commanding it.
         if !opt.lockstep && last_published.elapsed() >= Duration::from_millis(100) {
-            sc.robot.fk(&q, &mut x);
-            let st = RobotState::new(
-                0,
-                flags::JOINTS_VALID | flags::POSITION_VALID,
-                &q,
-                &x,
-                monotonic_ns(),
-            );
-            states
-                .send_copy(st)
-                .map_err(|e| anyhow!("sending state: {e:?}"))?;
-            notify
-                .notify()
-                .map_err(|e| anyhow!("notifying state: {e:?}"))?;
+            publish(0, &q)?;
             last_published = Instant::now();
         }
     }

@@ -14,9 +14,9 @@ pub fn workspace() -> PathBuf {
         .to_path_buf()
 }
 
-/// Path to a workspace binary. The first call in a test process builds all
-/// workspace binaries (the same feature resolution as `cargo test
-/// --workspace`, so an up-to-date tree is not rebuilt). `package` names the
+/// Path to a workspace binary. The first call in a test process builds the
+/// workspace as `.ci/run` does (`--all-targets`: the same feature resolution
+/// as the test build, so an up-to-date tree is not rebuilt). `package` names the
 /// binary's crate, for the reader.
 pub fn bin(_package: &str, name: &str) -> PathBuf {
     static BUILT: OnceLock<()> = OnceLock::new();
