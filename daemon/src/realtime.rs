@@ -188,7 +188,6 @@ pub fn control_loop(
     let mut hold: Option<[f64; 16]> = None;
     let mut settled_since: Option<u64> = None;
     let mut last_state_ns = 0u64;
-    let mut last_seen_seq = u64::MAX;
     let mut setpoint = [0.0f64; 16];
     let mut prev = now_ns();
     let mut next = prev + period_ns;
@@ -222,10 +221,6 @@ pub fn control_loop(
             // Nothing heard yet: the robot side streams states when idle.
             continue;
         };
-        if st.seq != last_seen_seq || last_state_ns == 0 {
-            last_seen_seq = st.seq;
-            last_state_ns = now;
-        }
         if link.fresh() {
             last_state_ns = now;
         }
@@ -318,7 +313,7 @@ pub fn learn(d: &mut Daemon, sh: &Shared) -> Result<()> {
     let mut last_overrun_check = std::time::Instant::now();
     while !sh.stop.load(Ordering::Relaxed) {
         std::thread::park_timeout(Duration::from_millis(20));
-        d.tick();
+        // Before publishing: a hold status must carry its reason.
         let connected = sh.stats.robot_connected.load(Ordering::Relaxed);
         if !connected && d.reason.is_empty() {
             d.reason = "robot silent: no state for 0.5 s; holding (no commands sent)".into();
@@ -327,6 +322,7 @@ pub fn learn(d: &mut Daemon, sh: &Shared) -> Result<()> {
             tracing::info!("robot answers again; resuming");
             d.reason.clear();
         }
+        d.tick();
         // Overrun bursts: logged here, at most once a second, never by the loop.
         if last_overrun_check.elapsed() >= Duration::from_secs(1) {
             let o = sh.stats.overruns();

@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 
 /// A validated state.
 #[derive(Debug, Clone, Copy)]
-#[allow(dead_code)] // seq and flags: read by the real-time loop and issue #7's hold logic
+#[allow(dead_code)] // seq and flags: kept for the hold logic of issue #7 (e-stop, disabled)
 pub struct State {
     pub seq: u64,
     pub flags: u32,
@@ -31,8 +31,8 @@ pub struct RobotLink {
     joint_limits: Vec<[f64; 2]>,
     workspace: Vec<[f64; 2]>,
     refused: u64,
+    /// The last `drain` received at least one valid state.
     fresh: bool,
-    fresh_flag_from_drain: bool,
     pub latest: Option<State>,
 }
 
@@ -87,7 +87,6 @@ impl RobotLink {
             workspace: workspace.to_vec(),
             refused: 0,
             fresh: false,
-            fresh_flag_from_drain: false,
             latest: None,
         })
     }
@@ -120,7 +119,7 @@ impl RobotLink {
             workspace: &self.workspace,
         };
         let mut hit = None;
-        self.fresh_flag_from_drain = false;
+        self.fresh = false;
         while let Some(sample) = self
             .states
             .receive()
@@ -141,6 +140,7 @@ impl RobotLink {
                         x,
                     };
                     self.latest = Some(st);
+                    self.fresh = true;
                     if seq == Some(s) {
                         hit = Some(st);
                     }
@@ -167,7 +167,7 @@ impl RobotLink {
 
     /// Non-blocking: takes every state received so far into `latest`.
     pub fn poll(&mut self) -> Result<()> {
-        self.fresh = self.drain(None)?.is_some() || self.fresh_flag_from_drain;
+        self.drain(None)?;
         Ok(())
     }
 

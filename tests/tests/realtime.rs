@@ -67,3 +67,75 @@ fn realtime_loop_learns_and_allocates_nothing() {
         "{q:?}"
     );
 }
+
+#[test]
+fn a_killed_robot_means_hold_and_a_restarted_one_resumes() {
+    let dir = TempDir::new("hold");
+    let prefix = unique_prefix("hold");
+    let sim = || {
+        Proc(
+            Command::new(bin("babble-sim", "babble-sim"))
+                .args([
+                    "serve",
+                    "--scenario",
+                    "sim/scenarios/planar10.toml",
+                    "--prefix",
+                    &prefix,
+                ])
+                .current_dir(workspace())
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap(),
+        )
+    };
+    let mut robot = sim();
+    let d = Proc(
+        Command::new(bin("babbled", "babbled"))
+            .args([
+                "--scenario",
+                "sim/scenarios/planar10.toml",
+                "--prefix",
+                &prefix,
+                "--rate-hz",
+                "200",
+                "--state-dir",
+            ])
+            .arg(dir.path().join("state"))
+            .current_dir(workspace())
+            .env("RUST_LOG", "warn")
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let c = Client::new(&prefix);
+    let s = c
+        .status_where(Duration::from_secs(60), |s| s.samples >= 3)
+        .expect("no samples");
+    assert_eq!(s.mode, run_mode::INTRINSIC);
+    robot.0.kill().unwrap(); // SIGKILL: no goodbye
+    robot.0.wait().unwrap();
+    let h = c
+        .status_where(Duration::from_secs(10), |s| s.mode == run_mode::HOLD)
+        .expect("no hold after the robot died");
+    assert_eq!(h.robot_connected, 0);
+    assert!(
+        h.reason.as_string().contains("robot silent"),
+        "{}",
+        h.reason.as_string()
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    let still = c
+        .status_where(Duration::from_secs(5), |s| s.mode == run_mode::HOLD)
+        .unwrap();
+    assert!(
+        still.samples <= h.samples + 1,
+        "learning went on without a robot"
+    );
+    robot = sim();
+    c.status_where(Duration::from_secs(60), |s| {
+        s.mode == run_mode::INTRINSIC && s.samples > still.samples + 2
+    })
+    .expect("did not resume with the restarted robot");
+    assert!(d.terminate().success());
+    drop(robot);
+}
