@@ -5,13 +5,14 @@
 use crate::checkpoint;
 use crate::loopstats::LoopStats;
 use crate::queries::{control_answer, demo_verdict, Model, SharedModel, ToLoop};
-use crate::session::{DemoTry, Event, Session, Verdict};
+use crate::session::{DemoTry, Event, Session};
 use anyhow::{anyhow, Result};
 use babble::protocol::services::{self, STATUS};
 use babble::protocol::validate::Control;
 use babble::protocol::{
     answer, run_mode, verdict, DemoVerdict, Status, Text, MAX_DIM, MAX_JOINTS, PROTOCOL_VERSION,
 };
+use babble::strategy::{DemoVerdict as Verdict, Mode};
 use crossbeam::channel::{Receiver, Sender};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -34,6 +35,8 @@ pub struct Daemon {
     pub paused: bool,
     pub reason: String,
     pub last_demo: String,
+    /// The latest strategy transition (also logged).
+    pub strategy_event: String,
     pub q_now: Vec<f64>,
     pub x_now: Vec<f64>,
     pub rate_hz: f64,
@@ -84,6 +87,7 @@ impl Daemon {
             paused: false,
             reason: String::new(),
             last_demo: String::new(),
+            strategy_event: String::new(),
             q_now,
             x_now,
             rate_hz: w.rate_hz,
@@ -106,6 +110,8 @@ impl Daemon {
             run_mode::PAUSED
         } else if !self.stats.robot_connected.load(Ordering::Relaxed) {
             run_mode::HOLD
+        } else if matches!(self.sess.gb.strategy().mode(), Mode::Extrinsic(_)) {
+            run_mode::EXTRINSIC
         } else {
             run_mode::INTRINSIC
         }
@@ -140,6 +146,7 @@ impl Daemon {
             ticks: st.ticks(),
             reason: Text::new(&self.reason),
             last_demo: Text::new(&self.last_demo),
+            strategy_event: Text::new(&self.strategy_event),
         };
         s.q[..s.joints as usize].copy_from_slice(&self.q_now[..s.joints as usize]);
         s.x[..s.dim as usize].copy_from_slice(&self.x_now[..s.dim as usize]);
@@ -244,6 +251,7 @@ impl Daemon {
                 val_rmse_m,
                 test_rmse_m,
             }) => {
+                self.log_strategy_events();
                 tracing::info!(
                     epoch,
                     samples,
@@ -271,7 +279,7 @@ impl Daemon {
                 verdict: v,
             }) => {
                 let msg = match &v {
-                    Verdict::Known { error_m } => {
+                    Verdict::Known { error_m, .. } => {
                         self.last_demo = format!("{goal:?}: known ({:.1} mm)", error_m * 1e3);
                         demo_verdict(
                             verdict::KNOWN,
@@ -285,7 +293,8 @@ impl Daemon {
                         error_m,
                         nd,
                         nnd,
-                        added_as_goal,
+                        goal: index,
+                        ..
                     } => {
                         self.last_demo = format!(
                             "{goal:?}: novel ({:.1} mm, ND {nd:.2}, NND {nnd:.2})",
@@ -296,7 +305,10 @@ impl Daemon {
                             *error_m,
                             *nd,
                             *nnd,
-                            &format!("novel: added as training goal {added_as_goal}"),
+                            &format!(
+                                "novel: goal {index}; strategy {}",
+                                self.sess.gb.strategy().mode().name()
+                            ),
                         )
                     }
                     Verdict::NoStatistics => {
@@ -305,9 +317,18 @@ impl Daemon {
                     }
                 };
                 tracing::info!("demonstrated goal {}", self.last_demo);
+                self.log_strategy_events();
                 let _ = self.verdicts.send((id, msg));
                 Ok(false)
             }
+        }
+    }
+
+    /// Logs the learner's strategy transitions; the latest goes to status.
+    fn log_strategy_events(&mut self) {
+        for ev in self.sess.gb.take_events() {
+            tracing::info!("strategy: {ev}");
+            self.strategy_event = ev.to_string();
         }
     }
 

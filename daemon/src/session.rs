@@ -2,16 +2,17 @@
 //! Babbling (scheme 1 of SPEC §3.7, switchable parts per scenario), then at
 //! every epoch end the validation and test goals executed on the robot with
 //! noise-free commands (counted, not trained on), then OEMR. Demonstrated
-//! goals get one noise-free try and a novelty verdict (§4.2).
+//! goals get one noise-free try and a novelty verdict (§4.2); a novel one
+//! starts the extrinsic phase (the learner's strategy, §4.1).
 //!
 //! No IPC here: the loop asks for the next command and reports what the
 //! robot observed. The same sequence of learner calls as the offline runner
 //! makes, so a lockstep run reproduces the runner's numbers.
 
-use babble::novelty::{five_numbers, novelty};
 use babble::protocol::mode;
 use babble::stats::distance as dist;
 use babble::stats::rmse;
+use babble::strategy::DemoVerdict;
 use babble::{BabbleError, GoalBabbling};
 use std::collections::VecDeque;
 
@@ -31,21 +32,6 @@ pub struct DemoTry {
 }
 
 #[derive(Debug, Clone, PartialEq)]
-pub enum Verdict {
-    Known {
-        error_m: f64,
-    },
-    Novel {
-        error_m: f64,
-        nd: f64,
-        nnd: f64,
-        added_as_goal: usize,
-    },
-    /// No error statistics yet (before the first validation).
-    NoStatistics,
-}
-
-#[derive(Debug, Clone, PartialEq)]
 pub enum Event {
     Epoch {
         epoch: u64,
@@ -56,7 +42,7 @@ pub enum Event {
     Demo {
         id: u64,
         goal: Vec<f64>,
-        verdict: Verdict,
+        verdict: DemoVerdict,
     },
 }
 
@@ -180,7 +166,7 @@ impl Session {
                 self.phase = Phase::Babble;
                 let d = self.current_demo.take().expect("a demo try was under way");
                 let error_m = dist(x, &d.goal);
-                let verdict = self.verdict(&d.goal, error_m)?;
+                let verdict = self.gb.judge_demo(&d.goal, error_m)?;
                 Ok(Some(Event::Demo {
                     id: d.id,
                     goal: d.goal,
@@ -206,27 +192,5 @@ impl Session {
             val_rmse_m: self.val_rmse_m,
             test_rmse_m: self.test_rmse_m,
         }))
-    }
-
-    /// Novelty against the five-number summary of the latest validation
-    /// errors on G_train (Eq. 4.4–4.8). Until the extrinsic phase lands
-    /// (issue #4), a novel goal joins G_train, so the interest (RE is high
-    /// for it) drives practice toward it.
-    fn verdict(&mut self, goal: &[f64], error_m: f64) -> Result<Verdict, BabbleError> {
-        let Some(summary) = five_numbers(&self.last_val_errors) else {
-            return Ok(Verdict::NoStatistics);
-        };
-        let e_max = self.last_val_errors.iter().copied().fold(error_m, f64::max);
-        let n = novelty(error_m, &summary, e_max);
-        if !n.novel {
-            return Ok(Verdict::Known { error_m });
-        }
-        let added_as_goal = self.gb.add_goal(goal)?;
-        Ok(Verdict::Novel {
-            error_m,
-            nd: n.degree,
-            nnd: n.normalised,
-            added_as_goal,
-        })
     }
 }

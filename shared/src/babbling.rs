@@ -26,6 +26,7 @@ use crate::path;
 use crate::rng::Rng;
 use crate::selection::{GoalSelection, Selector};
 use crate::stats::distance as dist;
+use crate::strategy::{DemoAction, DemoVerdict, Strategy, StrategyEvent};
 use crate::weights::gb_weight;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -98,6 +99,8 @@ pub struct GoalBabbling {
     /// The pending command is that evaluation.
     pending_evaluation: bool,
     replay: Vec<Sample>,
+    /// Intrinsic / extrinsic exploration (§4.1 (A)).
+    strategy: Strategy,
     samples: u64,
     samples_in_epoch: usize,
     epoch: u64,
@@ -118,6 +121,7 @@ impl PartialEq for GoalBabbling {
             && self.current_goal == o.current_goal
             && self.path_step == o.path_step
             && self.replay == o.replay
+            && self.strategy == o.strategy
             && self.samples == o.samples
             && self.epoch == o.epoch
             && self.command == o.command
@@ -189,6 +193,7 @@ impl GoalBabbling {
         let noise = ExplorationNoise::new(n, sigma, params.kappa, &mut rng);
         let errors = GoalErrors::new(goals.len(), params.window);
         let selector = Selector::new(params.signal, params.lambda, params.alpha);
+        let strategy = Strategy::new(goals.len(), params.extrinsic.clone());
         Ok((
             GoalBabbling {
                 limits,
@@ -212,6 +217,7 @@ impl GoalBabbling {
                 evaluate_goal: None,
                 pending_evaluation: false,
                 replay: Vec::with_capacity(params.samples_per_epoch),
+                strategy,
                 samples: 0,
                 samples_in_epoch: 0,
                 epoch: 0,
@@ -260,7 +266,66 @@ impl GoalBabbling {
         }
         self.goals.push(x.to_vec());
         self.errors.add_goal();
+        self.strategy.add_goal(true, false, f64::NAN);
         Ok(self.goals.len() - 1)
+    }
+
+    /// The exploration strategy (intrinsic / extrinsic, §4.1).
+    pub fn strategy(&self) -> &Strategy {
+        &self.strategy
+    }
+
+    /// Replaces the extrinsic-scheme parameters (e.g. to switch the scheme
+    /// off). Only between episodes: the strategy must be intrinsic.
+    pub fn set_extrinsic(
+        &mut self,
+        p: crate::strategy::ExtrinsicParams,
+    ) -> Result<(), BabbleError> {
+        let probs = p.problems();
+        if !probs.is_empty() {
+            return Err(BabbleError::Params(probs));
+        }
+        if *self.strategy.mode() != crate::strategy::Mode::Intrinsic {
+            return Err(BabbleError::Setup(format!(
+                "the strategy is {}; change the extrinsic parameters between episodes",
+                self.strategy.mode().name()
+            )));
+        }
+        self.params.extrinsic = p.clone();
+        self.strategy.set_params(p);
+        Ok(())
+    }
+
+    /// Strategy transitions since the last call, oldest first.
+    pub fn take_events(&mut self) -> Vec<StrategyEvent> {
+        self.strategy.take_events()
+    }
+
+    /// §4.2: judges a demonstrated goal (metres) after its noise-free try
+    /// reached it with error `error_m`. A novel goal joins G (as G_new, or
+    /// G_train when the extrinsic scheme is off) and may start the extrinsic
+    /// phase; a known one changes nothing. Check workspace bounds first
+    /// ([`crate::strategy::check_demo`]).
+    pub fn judge_demo(&mut self, goal: &[f64], error_m: f64) -> Result<DemoVerdict, BabbleError> {
+        crate::strategy::check_demo(goal, self.llm.input_dim(), None)
+            .map_err(BabbleError::Setup)?;
+        if !(error_m >= 0.0 && error_m.is_finite()) {
+            return Err(BabbleError::Setup(format!(
+                "demo try error {error_m}: must be a finite distance >= 0 m"
+            )));
+        }
+        let (verdict, action) = self.strategy.judge_demo(&self.goals, goal, error_m);
+        if let DemoVerdict::Novel { goal: gi, .. } = verdict {
+            let added = action == DemoAction::AddGoal;
+            if added {
+                self.goals.push(goal.to_vec());
+                self.errors.add_goal();
+            }
+            self.errors.record(gi, error_m);
+            self.strategy
+                .after_novel_demo(&self.goals, gi, added, error_m, self.epoch);
+        }
+        Ok(verdict)
     }
 
     /// Removes training goal `i`. x_home and the goal of the path under way
@@ -287,6 +352,7 @@ impl GoalBabbling {
         }
         self.goals.remove(i);
         self.errors.remove_goal(i);
+        self.strategy.remove_goal(i, &self.goals);
         let fix = |g: &mut usize| {
             if *g > i {
                 *g -= 1
@@ -339,9 +405,13 @@ impl GoalBabbling {
             return &self.command;
         }
         if self.path_step >= self.path_len {
-            let next = self
-                .selector
-                .select(&self.errors, self.current_goal, &mut self.rng);
+            let next = match self.strategy.pmf_mut() {
+                // Extrinsic phase: Eq. 4.10–4.12.
+                Some(pmf) => pmf.select(self.current_goal, &mut self.rng).1,
+                None => self
+                    .selector
+                    .select(&self.errors, self.current_goal, &mut self.rng),
+            };
             let from = self
                 .current_goal
                 .map_or_else(|| self.prev_obs.clone(), |g| self.goals[g].clone());
@@ -483,6 +553,8 @@ impl GoalBabbling {
         self.replay.clear();
         self.samples_in_epoch = 0;
         self.epoch += 1;
+        self.strategy
+            .end_epoch(&self.goals, validation_errors, self.epoch);
         Ok(())
     }
 }
@@ -631,6 +703,50 @@ mod tests {
         assert_eq!(gb.goals().len(), n);
         assert_eq!(gb.errors().len(), n);
         run(&mut gb, 3);
+    }
+
+    /// §4.1 end to end on the 2-link arm: a far demo goal is novel, the
+    /// extrinsic PMF drives practice toward it until nothing is novel, and
+    /// then it belongs to G_train; a near one is known and changes nothing.
+    #[test]
+    fn novel_demo_runs_an_extrinsic_phase_to_completion() {
+        use crate::strategy::{DemoVerdict, Mode};
+        let mut gb = setup(Signal::Probabilistic, true);
+        assert_eq!(
+            gb.judge_demo(&[0.1, 0.8], 0.3).unwrap(),
+            DemoVerdict::NoStatistics
+        );
+        run(&mut gb, 60);
+        let near = gb.goals()[1].iter().map(|v| v + 0.01).collect::<Vec<_>>();
+        let e = dist(&fk(&gb.estimate(&near).unwrap()), &near);
+        assert!(matches!(
+            gb.judge_demo(&near, e).unwrap(),
+            DemoVerdict::Known { .. }
+        ));
+        assert_eq!(gb.goals().len(), 5);
+        let far = [-0.2, 0.85];
+        let e = dist(&fk(&gb.estimate(&far).unwrap()), &far);
+        let v = gb.judge_demo(&far, e).unwrap();
+        assert!(
+            matches!(v, DemoVerdict::Novel { goal: 5, .. }),
+            "{v:?} (error {e})"
+        );
+        assert!(matches!(gb.strategy().mode(), Mode::Extrinsic(_)));
+        assert!(!gb.strategy().is_train(5));
+        let mut epochs = 0;
+        while *gb.strategy().mode() != Mode::Intrinsic {
+            run(&mut gb, 1);
+            epochs += 1;
+            assert!(epochs < 300, "extrinsic phase did not end");
+        }
+        assert!(gb.strategy().is_train(5));
+        let e = dist(&fk(&gb.estimate(&far).unwrap()), &far);
+        assert!(e < 0.01, "far goal error after the phase: {e} m");
+        assert!(gb
+            .take_events()
+            .iter()
+            .any(|e| e.to_string().contains("extrinsic phase done")
+                || e.to_string().contains("recovered")));
     }
 
     #[test]

@@ -1,11 +1,13 @@
 //! babble's learning library: online inverse-kinematics learning by
-//! interest-driven Goal Babbling (thesis chapter 3 and Appendix .1).
+//! interest-driven Goal Babbling (thesis chapter 3 and Appendix .1), with
+//! learning from demonstrated goals (chapter 4, Appendix .2).
 //!
 //! No IPC, no robot models and no I/O beyond (de)serialization live here; the
 //! daemon and the experiment runner wire these parts to a robot.
 //! Units: task space in metres, joint space in radians.
 
 pub mod babbling;
+pub mod extrinsic;
 pub mod grid;
 pub mod interest;
 pub mod llm;
@@ -19,6 +21,7 @@ pub mod protocol;
 pub mod rng;
 pub mod selection;
 pub mod stats;
+pub mod strategy;
 pub mod weights;
 
 pub use babbling::{BabbleError, GoalBabbling, Limits, StepOutcome};

@@ -1,6 +1,7 @@
 //! Learning parameters (SPEC §3, §4). Units: metres, radians.
 
 use crate::selection::Signal;
+use crate::strategy::ExtrinsicParams;
 use serde::{Deserialize, Serialize};
 
 /// How E(gᵢ) is measured after a trial toward gᵢ (SPEC §3.3).
@@ -62,6 +63,8 @@ pub struct LearningParams {
     /// Upper bound on wᵉᶠᶠ (m/rad); `None` = unbounded as in Eq. 3.4.
     /// The reference implementation `pygb` uses 1.
     pub w_eff_max: Option<f64>,
+    /// Learning from demonstrated goals (§4.2–4.3).
+    pub extrinsic: ExtrinsicParams,
 }
 
 impl Default for LearningParams {
@@ -83,6 +86,7 @@ impl Default for LearningParams {
             signal: Signal::Interest,
             trial_error: TrialError::Performance,
             w_eff_max: None,
+            extrinsic: ExtrinsicParams::default(),
         }
     }
 }
@@ -130,6 +134,7 @@ impl LearningParams {
         if self.samples_per_epoch == 0 {
             p.push("samples_per_epoch = 0: must be >= 1".into());
         }
+        p.extend(self.extrinsic.problems());
         p
     }
 }

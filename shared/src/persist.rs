@@ -7,7 +7,8 @@ use serde::{de::DeserializeOwned, Serialize};
 use thiserror::Error;
 
 pub const MAGIC: [u8; 8] = *b"BABBLE\0\x01";
-pub const FORMAT_VERSION: u32 = 1;
+/// 2: the learner holds the exploration strategy (issue #4).
+pub const FORMAT_VERSION: u32 = 2;
 const HEADER: usize = 8 + 4 + 4 + 8 + 4;
 
 /// What a file holds, so that one kind is never loaded as another.
@@ -190,10 +191,10 @@ mod tests {
             Err(PersistError::Checksum)
         ));
         let mut v2 = bytes.clone();
-        v2[8] = 2;
+        v2[8] = 99;
         assert!(matches!(
             decode::<GoalBabbling>(Kind::GoalBabbling, &v2),
-            Err(PersistError::Version { found: 2 })
+            Err(PersistError::Version { found: 99 })
         ));
         let mut k = bytes.clone();
         k[12] = 9;

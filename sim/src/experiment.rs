@@ -34,7 +34,7 @@ pub fn run_seed(scenario_seed: u64, signal: Signal, run: usize) -> u64 {
     Rng::derive(scenario_seed, &[sig, run as u64]).next_u64()
 }
 
-fn errors_on(
+pub(crate) fn errors_on(
     sc: &Scenario,
     gb: &GoalBabbling,
     goals: &[Vec<f64>],

@@ -27,13 +27,19 @@ enum Cmd {
         scenario: PathBuf,
         /// Comma-separated signals: random, interest, competence, progress,
         /// interest-competence, interest-progress, probabilistic. The first is
-        /// t-tested against each other one.
-        #[arg(long, default_value = "interest,random,competence,progress")]
-        signals: String,
+        /// t-tested against each other one. [default:
+        /// interest,random,competence,progress; for a scenario with
+        /// [[demos]]: the scenario's learning.signal, and one signal only]
+        #[arg(long)]
+        signals: Option<String>,
         #[arg(long, default_value_t = 20)]
         runs: usize,
-        #[arg(long, default_value_t = 500)]
-        epochs: usize,
+        /// Epochs per run [default: 500]. A scenario with [[demos]] runs the
+        /// intrinsic phase until the demos' epoch and the extrinsic phase
+        /// until it ends (extrinsic.max_epochs caps it), so --epochs does
+        /// not apply to it.
+        #[arg(long)]
+        epochs: Option<usize>,
         /// Write the full report as JSON here.
         #[arg(long)]
         json: Option<PathBuf>,
@@ -83,6 +89,18 @@ fn main() -> Result<()> {
             quiet,
         } => {
             let sc = Scenario::load(&scenario)?;
+            let demo_mode = !sc.demos.is_empty();
+            if demo_mode && epochs.is_some() {
+                bail!("--epochs does not apply to {}: it has [[demos]], so the intrinsic phase lasts until their epoch and the extrinsic phase until it ends (set extrinsic.max_epochs to cap it)", scenario.display());
+            }
+            let epochs = epochs.unwrap_or(500);
+            let signals = signals.unwrap_or_else(|| {
+                if demo_mode {
+                    sc.learning.signal.name().to_string()
+                } else {
+                    "interest,random,competence,progress".into()
+                }
+            });
             let signals: Vec<Signal> = signals
                 .split(',')
                 .map(|s| s.trim().parse::<Signal>())
@@ -101,11 +119,30 @@ fn main() -> Result<()> {
                     .num_threads(t.max(1))
                     .build_global()?;
             }
+            if demo_mode && signals.len() != 1 {
+                bail!("--signals: a scenario with [[demos]] runs one intrinsic signal (the ablation is built in); got {}", signals.len());
+            }
             if sc.home_added {
                 eprintln!(
                     "note: x_home {:?} is not among goals.train; added it as a training goal",
                     sc.x_home
                 );
+            }
+            if demo_mode {
+                let report = babble_sim::demos::run_demo_experiment(
+                    &sc,
+                    signals[0],
+                    runs,
+                    !quiet && std::io::stderr().is_terminal(),
+                );
+                print!("{}", babble_sim::demos::format_demo_report(&report));
+                if let Some(path) = json {
+                    let text = serde_json::to_string_pretty(&report)?;
+                    std::fs::write(&path, text + "\n")
+                        .with_context(|| format!("writing {}", path.display()))?;
+                    eprintln!("wrote {}", path.display());
+                }
+                return Ok(());
             }
             let report = run_experiment(
                 &sc,

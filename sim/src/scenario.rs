@@ -35,6 +35,21 @@ struct File {
     /// Goals a human demonstrates, as the robot's perception observes them.
     #[serde(default)]
     demos: Vec<DemoSection>,
+    /// Learning from demonstrated goals (§4.2–4.3).
+    #[serde(default)]
+    extrinsic: ExtrinsicSection,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct ExtrinsicSection {
+    enabled: Option<bool>,
+    w0: Option<f64>,
+    wa: Option<f64>,
+    baseline_epochs: Option<usize>,
+    deterioration_tolerance: Option<f64>,
+    max_epochs: Option<u64>,
+    merge_distance_m: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -315,6 +330,19 @@ impl Scenario {
             replay,
             replay_passes
         );
+        let x = &f.extrinsic;
+        macro_rules! take_x {
+            ($($k:ident),*) => { $( if let Some(v) = x.$k { learning.extrinsic.$k = v; } )* };
+        }
+        take_x!(
+            enabled,
+            w0,
+            wa,
+            baseline_epochs,
+            deterioration_tolerance,
+            max_epochs,
+            merge_distance_m
+        );
         learning.step_length = l.step_length;
         learning.w_eff_max = l.w_eff_max;
         if let Some(t) = &l.trial_error {
@@ -331,12 +359,13 @@ impl Scenario {
                 Err(e) => problems.push(format!("learning.signal = \"{s}\": {e}")),
             }
         }
-        problems.extend(
-            learning
-                .problems()
-                .into_iter()
-                .map(|p| format!("learning.{p}")),
-        );
+        problems.extend(learning.problems().into_iter().map(|p| {
+            if p.starts_with("extrinsic.") {
+                p
+            } else {
+                format!("learning.{p}")
+            }
+        }));
         if !problems.is_empty() {
             return Err(ScenarioError::Invalid {
                 path: path.into(),
@@ -451,6 +480,19 @@ eta = 0.2
         assert!(e.contains("unknown field `etta`"), "{e}");
         let e = problems(&GOOD.replace("kind = \"planar\"", "kind = \"delta\""));
         assert!(e.contains("robot.kind = \"delta\""), "{e}");
+        let e = problems(&format!("{GOOD}\n[extrinsic]\nwa = 0.5\n"));
+        assert!(
+            e.contains("extrinsic.wa = 0.5: must be finite and > w0 = 1"),
+            "{e}"
+        );
+        let e = problems(&format!("{GOOD}\n[extrinsic]\nw_a = 5.0\n"));
+        assert!(e.contains("unknown field `w_a`"), "{e}");
+        let ok = Scenario::parse(
+            &format!("{GOOD}\n[extrinsic]\nenabled = false\nmax_epochs = 7\n"),
+            "t",
+        )
+        .unwrap();
+        assert!(!ok.learning.extrinsic.enabled && ok.learning.extrinsic.max_epochs == 7);
         let e = problems(&GOOD.replace("eta = 0.2", "window = 3\nsignal = \"best\""));
         assert!(
             e.contains("learning.window = 3") && e.contains("learning.signal = \"best\""),

@@ -159,7 +159,8 @@ fn queries_demos_and_control_against_a_running_daemon() {
     assert_eq!(a.status, answer::UNAVAILABLE);
 
     // Demonstrations: outside the workspace → rejected; x_home → known; far
-    // outside the learned region → novel, and it joins the training goals.
+    // outside the learned region → novel: it joins G and the extrinsic
+    // phase starts (status mode "extrinsic", the transition in status).
     let v = c.demo(&[3.0, 0.0]).unwrap();
     assert_eq!(v.verdict, verdict::REJECTED);
     assert!(
@@ -195,6 +196,19 @@ fn queries_demos_and_control_against_a_running_daemon() {
         (goals_before.as_str(), goals_after.as_str()),
         ("33 goals", "34 goals")
     );
+    let s = c
+        .status_where(Duration::from_secs(5), |s| {
+            s.strategy_event
+                .as_string()
+                .contains("extrinsic phase entered")
+        })
+        .expect("no strategy transition in status");
+    assert_eq!(
+        s.mode,
+        run_mode::EXTRINSIC,
+        "{}",
+        s.strategy_event.as_string()
+    );
 
     // Control.
     assert_eq!(c.control(op::PAUSE, &[]).unwrap().status, answer::OK);
@@ -208,7 +222,7 @@ fn queries_demos_and_control_against_a_running_daemon() {
     assert_eq!(p.samples, still.samples, "learning went on while paused");
     assert_eq!(c.control(op::RESUME, &[]).unwrap().status, answer::OK);
     c.status_where(Duration::from_secs(5), |s| {
-        s.mode == run_mode::INTRINSIC && s.samples > p.samples
+        s.mode != run_mode::PAUSED && s.samples > p.samples
     })
     .expect("did not resume");
     let a = c.control(op::SAVE, &[]).unwrap();
@@ -296,10 +310,11 @@ fn observed_demonstrations_are_judged_like_client_demos() {
     let goals = c.control(op::LIST_GOALS, &[]).unwrap().reason.as_string();
     assert_eq!(
         goals, "34 goals",
-        "the novel demonstration should have joined G_train"
+        "the novel demonstration should have joined G"
     );
     assert!(d.terminate().success());
     let text = std::fs::read_to_string(&log).unwrap();
     assert!(text.contains("[0.95, 0.1]: novel"), "{text}");
+    assert!(text.contains("extrinsic phase entered"), "{text}");
     assert!(text.contains("outside the workspace bounds"), "{text}");
 }

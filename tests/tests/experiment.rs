@@ -191,3 +191,110 @@ fn bad_scenarios_are_refused_with_key_and_value() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown signal 'bogus'"));
 }
+
+fn demo_experiment(scenario: &str, json: &std::path::Path) -> (String, Value) {
+    let out = sim(&[
+        "experiment",
+        "--scenario",
+        scenario,
+        "--runs",
+        "2",
+        "--quiet",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap();
+    (String::from_utf8(out.stdout).unwrap(), v)
+}
+
+/// Table 4.4.1 runner, case 1 (inside and outside): the far-outside demo
+/// goals are novel, the extrinsic phase learns them below E_thr, the inside
+/// ones are known and never join G; the ablation runs from the same fork.
+#[test]
+fn demo_goals_outside_are_novel_and_learned() {
+    let dir = TempDir::new("demo-mixed");
+    let (table, r) = demo_experiment(
+        "sim/scenarios/planar10-demo-mixed.toml",
+        &dir.path().join("m.json"),
+    );
+    assert!(
+        table.contains("extrinsic phase entered in 2/2 runs"),
+        "{table}"
+    );
+    let e_thr = r["e_thr_mean_m"].as_f64().unwrap();
+    assert!(e_thr > 0.0 && e_thr < 0.01, "E_thr {e_thr}");
+    let demos = r["demos"].as_array().unwrap();
+    assert_eq!(demos.len(), 5);
+    for d in &demos[..2] {
+        assert_eq!(d["novel_runs"], 0, "inside goal {d}");
+        assert_eq!(d["nnd_mean"], 0.0);
+    }
+    for d in &demos[2..4] {
+        assert_eq!(d["novel_runs"], 2, "outside goal {d}");
+        let first = d["first_error_mean_m"].as_f64().unwrap();
+        let last = d["final_error_mean_m"].as_f64().unwrap();
+        assert!(first > e_thr && last < e_thr, "{d}");
+        assert!(d["nd_mean"].as_f64().unwrap() > 0.0);
+        let nnd = d["nnd_mean"].as_f64().unwrap();
+        assert!(nnd > 0.0 && nnd <= 1.0, "{d}");
+    }
+    let phases = &r["phases"];
+    let ext = phases["extrinsic"]["val_rmse_mean_m"].as_f64().unwrap();
+    assert!(ext < 0.0035, "final validation RMSE {ext} m");
+    assert!(phases["intrinsic"]["test_rmse_mean_m"].as_f64().unwrap() > 0.0);
+    // G grew by the novel demo goals only (2 or 3: the 0.3 m one is borderline).
+    let goals = phases["extrinsic"]["goals_mean"].as_f64().unwrap();
+    assert!((35.0..=36.0).contains(&goals), "{goals}");
+    assert!(r["extrinsic_epochs_mean"].as_f64().unwrap() >= 1.0);
+    assert!(r["switch_backs"].as_u64().is_some());
+    assert!(
+        r["ablation"]["samples_to_threshold_runs"]
+            .as_array()
+            .unwrap()
+            .len()
+            == 2
+    );
+    let events = r["events_run0"].as_array().unwrap();
+    assert!(
+        events
+            .iter()
+            .any(|e| e.as_str().unwrap().contains("extrinsic phase entered")),
+        "{events:?}"
+    );
+}
+
+/// Case 2 (inside): nothing is novel, no extrinsic phase, nothing learned
+/// for the demo goals (G keeps its 33 goals).
+#[test]
+fn demo_goals_inside_are_known() {
+    let dir = TempDir::new("demo-inside");
+    let (table, r) = demo_experiment(
+        "sim/scenarios/planar10-demo-inside.toml",
+        &dir.path().join("i.json"),
+    );
+    assert!(
+        table.contains("extrinsic phase entered in 0/2 runs"),
+        "{table}"
+    );
+    for d in r["demos"].as_array().unwrap() {
+        assert_eq!(d["novel_runs"], 0, "{d}");
+        assert!(d["first_error_mean_m"].as_f64().unwrap() < r["e_thr_mean_m"].as_f64().unwrap());
+    }
+    assert_eq!(r["phases"]["extrinsic"]["goals_mean"], 33.0);
+    assert_eq!(r["extrinsic_epochs_mean"], 0.0);
+    // --epochs does not apply to a demo scenario: a clear error.
+    let out = sim(&[
+        "experiment",
+        "--scenario",
+        "sim/scenarios/planar10-demo-inside.toml",
+        "--epochs",
+        "10",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--epochs does not apply"));
+}

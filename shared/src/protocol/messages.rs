@@ -286,4 +286,6 @@ pub struct Status {
     pub ticks: u64,
     pub reason: Text,
     pub last_demo: Text,
+    /// The latest transition of the exploration strategy, with its reason.
+    pub strategy_event: Text,
 }

@@ -15,7 +15,8 @@ pub use validate::{ProtocolError, Valid};
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Bumped on any incompatible change of a message layout or meaning.
-pub const PROTOCOL_VERSION: u32 = 1;
+/// 2: `Status` gained `strategy_event` (issue #4).
+pub const PROTOCOL_VERSION: u32 = 2;
 /// Joint capacity of every message.
 pub const MAX_JOINTS: usize = 16;
 /// Task-space capacity of every message.
