@@ -101,6 +101,12 @@ pub struct GoalBabbling {
     replay: Vec<Sample>,
     /// Intrinsic / extrinsic exploration (§4.1 (A)).
     strategy: Strategy,
+    /// Record every training step (live and replayed) for a second learner
+    /// (the OARBF, §5.2); drained by [`GoalBabbling::drain_sample_log`].
+    log_samples: bool,
+    /// Flat records of n + m + 2 values: x, q, w, inserted (1.0 or 0.0).
+    #[serde(skip)]
+    sample_log: Vec<f64>,
     samples: u64,
     samples_in_epoch: usize,
     epoch: u64,
@@ -218,6 +224,8 @@ impl GoalBabbling {
                 pending_evaluation: false,
                 replay: Vec::with_capacity(params.samples_per_epoch),
                 strategy,
+                log_samples: false,
+                sample_log: Vec::new(),
                 samples: 0,
                 samples_in_epoch: 0,
                 epoch: 0,
@@ -268,6 +276,23 @@ impl GoalBabbling {
         self.errors.add_goal();
         self.strategy.add_goal(true, false, f64::NAN);
         Ok(self.goals.len() - 1)
+    }
+
+    /// Turns the training-step log on or off (see `drain_sample_log`).
+    pub fn set_sample_log(&mut self, on: bool) {
+        self.log_samples = on;
+        self.sample_log.clear();
+    }
+
+    /// Calls `f(x, q, w, inserted)` for every training step since the last
+    /// call (live samples and OEMR replays, in order), then forgets them.
+    /// The buffer keeps its capacity: no allocation in steady state.
+    pub fn drain_sample_log(&mut self, mut f: impl FnMut(&[f64], &[f64], f64, bool)) {
+        let (n, m) = (self.llm.input_dim(), self.llm.output_dim());
+        for r in self.sample_log.chunks_exact(n + m + 2) {
+            f(&r[..n], &r[n..n + m], r[n + m], r[n + m + 1] != 0.0);
+        }
+        self.sample_log.clear();
     }
 
     /// The exploration strategy (intrinsic / extrinsic, §4.1).
@@ -496,6 +521,13 @@ impl GoalBabbling {
             self.params.w_eff_max,
         );
         let out = self.llm.train(x_obs, &self.command, w)?;
+        if self.log_samples {
+            self.sample_log.extend_from_slice(x_obs);
+            self.sample_log.extend_from_slice(&self.command);
+            self.sample_log.push(w);
+            self.sample_log
+                .push(if out.inserted.is_some() { 1.0 } else { 0.0 });
+        }
         if self.params.replay && w > 0.0 {
             self.replay.push(Sample {
                 x: x_obs.to_vec(),
@@ -546,7 +578,14 @@ impl GoalBabbling {
         if self.params.replay {
             for _ in 0..self.params.replay_passes {
                 for s in &self.replay {
-                    self.llm.train(&s.x, &s.q, s.w)?;
+                    let out = self.llm.train(&s.x, &s.q, s.w)?;
+                    if self.log_samples {
+                        self.sample_log.extend_from_slice(&s.x);
+                        self.sample_log.extend_from_slice(&s.q);
+                        self.sample_log.push(s.w);
+                        self.sample_log
+                            .push(if out.inserted.is_some() { 1.0 } else { 0.0 });
+                    }
                 }
             }
         }

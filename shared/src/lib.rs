@@ -6,6 +6,7 @@
 //! daemon and the experiment runner wire these parts to a robot.
 //! Units: task space in metres, joint space in radians.
 
+pub mod associative;
 pub mod babbling;
 pub mod extrinsic;
 pub mod grid;
@@ -13,6 +14,7 @@ pub mod interest;
 pub mod llm;
 pub mod noise;
 pub mod novelty;
+pub mod oarbf;
 pub mod params;
 pub mod path;
 pub mod persist;

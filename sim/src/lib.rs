@@ -1,6 +1,7 @@
 //! babble-sim: robot models (kinematics only) and the offline experiment
 //! runner. The learning itself lives in the `babble` crate.
 
+pub mod assoc;
 pub mod demos;
 pub mod experiment;
 pub mod planar;

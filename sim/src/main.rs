@@ -89,7 +89,13 @@ fn main() -> Result<()> {
             quiet,
         } => {
             let sc = Scenario::load(&scenario)?;
-            let demo_mode = !sc.demos.is_empty();
+            let demo_mode = !sc.demos.is_empty() || sc.oarbf.is_some();
+            if sc.oarbf.is_some() && epochs.is_some() {
+                bail!(
+                    "--epochs does not apply to {}: its [[branches]] epochs set the schedule",
+                    scenario.display()
+                );
+            }
             if demo_mode && epochs.is_some() {
                 bail!("--epochs does not apply to {}: it has [[demos]], so the intrinsic phase lasts until their epoch and the extrinsic phase until it ends (set extrinsic.max_epochs to cap it)", scenario.display());
             }
@@ -127,6 +133,22 @@ fn main() -> Result<()> {
                     "note: x_home {:?} is not among goals.train; added it as a training goal",
                     sc.x_home
                 );
+            }
+            if sc.oarbf.is_some() {
+                let report = babble_sim::assoc::run_assoc_experiment(
+                    &sc,
+                    signals[0],
+                    runs,
+                    !quiet && std::io::stderr().is_terminal(),
+                );
+                print!("{}", babble_sim::assoc::format_assoc_report(&report));
+                if let Some(path) = json {
+                    let text = serde_json::to_string_pretty(&report)?;
+                    std::fs::write(&path, text + "\n")
+                        .with_context(|| format!("writing {}", path.display()))?;
+                    eprintln!("wrote {}", path.display());
+                }
+                return Ok(());
             }
             if demo_mode {
                 let report = babble_sim::demos::run_demo_experiment(

@@ -38,6 +38,45 @@ struct File {
     /// Learning from demonstrated goals (§4.2–4.3).
     #[serde(default)]
     extrinsic: ExtrinsicSection,
+    /// The Online Associative RBF network (§5.1–5.2).
+    oarbf: Option<OarbfSection>,
+    /// Solution branches: home postures explored one after the other.
+    #[serde(default)]
+    branches: Vec<BranchSection>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct OarbfSection {
+    beta_x: f64,
+    e_th: Option<f64>,
+    max_iterations: Option<usize>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BranchSection {
+    name: String,
+    /// Home posture (rad).
+    home: Vec<f64>,
+    /// Epochs explored from this home before the next branch takes over.
+    epochs: u64,
+}
+
+/// The OARBF settings of a scenario.
+#[derive(Debug, Clone)]
+pub struct OarbfConfig {
+    pub beta_x: f64,
+    pub query: babble::oarbf::QueryParams,
+}
+
+/// One solution branch of a scenario.
+#[derive(Debug, Clone)]
+pub struct BranchConfig {
+    pub name: String,
+    pub home: Vec<f64>,
+    pub x_home: Vec<f64>,
+    pub epochs: u64,
 }
 
 #[derive(Debug, Deserialize, Default)]
@@ -131,6 +170,9 @@ pub struct Scenario {
     pub demos: Vec<(Vec<f64>, u64)>,
     /// x_home was not among the training goals and was appended.
     pub home_added: bool,
+    pub oarbf: Option<OarbfConfig>,
+    /// Empty unless `[[branches]]` are given.
+    pub branches: Vec<BranchConfig>,
     pub learning: LearningParams,
 }
 
@@ -311,6 +353,67 @@ impl Scenario {
                 finite(&format!("demos[{i}].goal"), &d.goal, &mut problems);
             }
         }
+        let mut oarbf = None;
+        if let Some(o) = &f.oarbf {
+            let mut query = babble::oarbf::QueryParams::default();
+            if let Some(e) = o.e_th {
+                query.e_th = e;
+            }
+            if let Some(i) = o.max_iterations {
+                query.max_iterations = i;
+            }
+            if !(o.beta_x > 0.0 && o.beta_x.is_finite()) {
+                problems.push(format!(
+                    "oarbf.beta_x = {}: must be a finite number > 0",
+                    o.beta_x
+                ));
+            }
+            if !(query.e_th > 0.0 && query.e_th.is_finite()) {
+                problems.push(format!(
+                    "oarbf.e_th = {}: must be a finite number > 0 metres",
+                    query.e_th
+                ));
+            }
+            if query.max_iterations == 0 {
+                problems.push("oarbf.max_iterations = 0: must be >= 1".into());
+            }
+            oarbf = Some(OarbfConfig {
+                beta_x: o.beta_x,
+                query,
+            });
+        }
+        let mut branches = Vec::new();
+        for (i, b) in f.branches.iter().enumerate() {
+            let key = format!("branches[{i}].home");
+            if b.home.len() != m {
+                problems.push(format!(
+                    "{key} = {:?}: has {} joints, the robot has {m}",
+                    b.home,
+                    b.home.len()
+                ));
+            } else if finite(&key, &b.home, &mut problems) {
+                if let Some((j, q)) = b
+                    .home
+                    .iter()
+                    .zip(robot.limits())
+                    .enumerate()
+                    .find(|(_, (q, [lo, hi]))| *q < lo || *q > hi)
+                    .map(|(j, (q, _))| (j, q))
+                {
+                    problems.push(format!("{key}[{j}] = {q}: outside its joint limits"));
+                } else {
+                    branches.push(BranchConfig {
+                        name: b.name.clone(),
+                        home: b.home.clone(),
+                        x_home: robot.fk_vec(&b.home),
+                        epochs: b.epochs,
+                    });
+                }
+            }
+        }
+        if !f.branches.is_empty() && f.oarbf.is_none() {
+            problems.push("[[branches]] need an [oarbf] section (beta_x): the branches are consolidated in the OARBF".into());
+        }
         let mut learning = LearningParams::default();
         let l = &f.learning;
         macro_rules! take {
@@ -393,6 +496,8 @@ impl Scenario {
             demos: f.demos.iter().map(|d| (d.goal.clone(), d.epoch)).collect(),
             home_added,
             learning,
+            oarbf,
+            branches,
         })
     }
 }

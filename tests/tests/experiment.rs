@@ -298,3 +298,65 @@ fn demo_goals_inside_are_known() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--epochs does not apply"));
 }
+
+/// Table 5.3.1 runner, shortened to 50 + 50 epochs: two branches feed one
+/// OARBF, one unit per LLM prototype (parameter sharing), IK/FK per branch.
+#[test]
+fn oarbf_branches_share_one_network() {
+    let dir = TempDir::new("oarbf");
+    let base =
+        std::fs::read_to_string(workspace().join("sim/scenarios/planar10-oarbf.toml")).unwrap();
+    assert_eq!(base.matches("epochs = 1000").count(), 2);
+    let sc = dir.path().join("short.toml");
+    std::fs::write(&sc, base.replace("epochs = 1000", "epochs = 50")).unwrap();
+    let json = dir.path().join("o.json");
+    let out = sim(&[
+        "experiment",
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--runs",
+        "1",
+        "--quiet",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let protos: f64 = r["prototypes_mean"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .sum();
+    assert_eq!(
+        r["units_mean"].as_f64().unwrap(),
+        protos,
+        "one OARBF unit per LLM prototype"
+    );
+    let b = r["branches"].as_array().unwrap();
+    assert_eq!(b.len(), 2);
+    assert_eq!(
+        (b[0]["name"].as_str(), b[1]["name"].as_str()),
+        (Some("curvature-down"), Some("curvature-up"))
+    );
+    for x in b {
+        let llm = x["llm_ik_rmse_test_m"].as_f64().unwrap();
+        assert!(llm < 0.05, "the LLM did not learn: {x}");
+        for k in [
+            "oarbf_ik_rmse_train_m",
+            "oarbf_ik_rmse_test_m",
+            "oarbf_fk_rmse_train_m",
+            "oarbf_fk_rmse_test_m",
+            "max_joint_jump_rad",
+        ] {
+            assert!(x[k].as_f64().unwrap().is_finite(), "{k}: {x}");
+        }
+        let c = x["consistency"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&c));
+        assert_eq!(x["curve_oarbf_ik_m"].as_array().unwrap().len(), 10);
+    }
+}

@@ -1,0 +1,550 @@
+//! Online Associative RBF network (thesis §5.1–5.2, Eq. 5.1–5.5) with the
+//! parameter-sharing technique: the net has no clustering of its own; a unit
+//! is added exactly when an LLM inserts a prototype.
+//!
+//! The net is autoassociative over z = [x, q], each coordinate normalised to
+//! [−1, 1] from the task bounds (metres) and joint limits (radians). Queries
+//! run the output-feedback loop of Fig. 5.1.2 and allocate nothing once a
+//! [`Query`] has been sized for the net.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+#[derive(Debug, Error, PartialEq)]
+pub enum OarbfError {
+    #[error("{what} has {got} values, expected {expected}")]
+    Dimension {
+        what: &'static str,
+        got: usize,
+        expected: usize,
+    },
+    #[error("{what} is not finite: {values:?}")]
+    NonFinite {
+        what: &'static str,
+        values: Vec<f64>,
+    },
+    #[error("invalid OARBF setup: {0}")]
+    Setup(String),
+}
+
+/// Query settings of the feedback loop.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct QueryParams {
+    /// E_th: stop when the driven half is reproduced within this distance
+    /// (metres for IK, radians for FK), or when the fed-back half moves by
+    /// less than `fixed_point_tol` (normalised units) between iterations.
+    pub e_th: f64,
+    pub fixed_point_tol: f64,
+    pub max_iterations: usize,
+}
+
+impl Default for QueryParams {
+    fn default() -> Self {
+        QueryParams {
+            e_th: 1e-3,
+            fixed_point_tol: 1e-6,
+            max_iterations: 200,
+        }
+    }
+}
+
+/// One query's result.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QueryOutcome {
+    pub iterations: usize,
+    pub converged: bool,
+    /// ‖driven − its reconstruction‖ at the end (metres or radians).
+    pub residual: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Oarbf {
+    n: usize,
+    m: usize,
+    beta_x: f64,
+    beta_q: f64,
+    eta: f64,
+    /// Per coordinate of z: low and high bound (metres, then radians).
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    /// Unit centres, normalised, `d = n + m` values per unit.
+    centres: Vec<f64>,
+    /// Output columns of W, normalised, `d` values per unit.
+    out: Vec<f64>,
+    #[serde(skip)]
+    h: Vec<f64>,
+    #[serde(skip)]
+    z: Vec<f64>,
+    #[serde(skip)]
+    zhat: Vec<f64>,
+}
+
+impl Oarbf {
+    /// `task_bounds` (m) and `joint_limits` (rad) give the normalisation;
+    /// the first unit sits at (x_home, q_home) with its output column equal
+    /// to its centre (§5.1). βq = (n/m)·βx (Eq. 5.2).
+    pub fn new(
+        task_bounds: &[[f64; 2]],
+        joint_limits: &[[f64; 2]],
+        x_home: &[f64],
+        q_home: &[f64],
+        beta_x: f64,
+        eta: f64,
+    ) -> Result<Self, OarbfError> {
+        let (n, m) = (task_bounds.len(), joint_limits.len());
+        if n == 0 || m == 0 {
+            return Err(OarbfError::Setup(
+                "task and joint spaces must not be empty".into(),
+            ));
+        }
+        for [l, h] in task_bounds.iter().chain(joint_limits) {
+            if !(l.is_finite() && h.is_finite() && l < h) {
+                return Err(OarbfError::Setup(format!(
+                    "bound [{l}, {h}]: need finite low < high"
+                )));
+            }
+        }
+        if !(beta_x > 0.0 && beta_x.is_finite() && eta > 0.0 && eta.is_finite()) {
+            return Err(OarbfError::Setup(format!(
+                "beta_x = {beta_x}, eta = {eta}: both must be finite numbers > 0"
+            )));
+        }
+        let mut net = Oarbf {
+            n,
+            m,
+            beta_x,
+            beta_q: n as f64 / m as f64 * beta_x,
+            eta,
+            lo: task_bounds
+                .iter()
+                .chain(joint_limits)
+                .map(|b| b[0])
+                .collect(),
+            hi: task_bounds
+                .iter()
+                .chain(joint_limits)
+                .map(|b| b[1])
+                .collect(),
+            centres: Vec::new(),
+            out: Vec::new(),
+            h: Vec::new(),
+            z: vec![0.0; n + m],
+            zhat: vec![0.0; n + m],
+        };
+        net.check(x_home, q_home)?;
+        let mut z = vec![0.0; n + m];
+        net.normalise(x_home, q_home, &mut z);
+        net.centres.extend_from_slice(&z);
+        net.out.extend_from_slice(&z);
+        Ok(net)
+    }
+
+    pub fn units(&self) -> usize {
+        self.centres.len() / (self.n + self.m)
+    }
+    pub fn input_dim(&self) -> usize {
+        self.n
+    }
+    pub fn joints(&self) -> usize {
+        self.m
+    }
+    pub fn beta_q(&self) -> f64 {
+        self.beta_q
+    }
+
+    fn check(&self, x: &[f64], q: &[f64]) -> Result<(), OarbfError> {
+        if x.len() != self.n {
+            return Err(OarbfError::Dimension {
+                what: "x",
+                got: x.len(),
+                expected: self.n,
+            });
+        }
+        if q.len() != self.m {
+            return Err(OarbfError::Dimension {
+                what: "q",
+                got: q.len(),
+                expected: self.m,
+            });
+        }
+        if x.iter().chain(q).any(|v| !v.is_finite()) {
+            return Err(OarbfError::NonFinite {
+                what: "sample",
+                values: x.iter().chain(q).copied().collect(),
+            });
+        }
+        Ok(())
+    }
+
+    fn normalise(&self, x: &[f64], q: &[f64], z: &mut [f64]) {
+        for (k, v) in x.iter().chain(q).enumerate() {
+            z[k] = 2.0 * (v - self.lo[k]) / (self.hi[k] - self.lo[k]) - 1.0;
+        }
+    }
+
+    fn denormalise(&self, k: usize, u: f64) -> f64 {
+        self.lo[k] + (u + 1.0) * 0.5 * (self.hi[k] - self.lo[k])
+    }
+
+    /// Eq. 5.1: hᵢ = aᵢ / Σⱼ aⱼ with aᵢ = exp(−βx‖x − cxᵢ‖² − βq‖q − cqᵢ‖²),
+    /// computed relative to the largest aᵢ (no underflow far from all units).
+    fn activations(&self, z: &[f64], h: &mut Vec<f64>) {
+        let d = self.n + self.m;
+        h.clear();
+        let mut best = f64::NEG_INFINITY;
+        for c in self.centres.chunks_exact(d) {
+            let mut dx = 0.0;
+            for k in 0..self.n {
+                let t = z[k] - c[k];
+                dx += t * t;
+            }
+            let mut dq = 0.0;
+            for k in self.n..d {
+                let t = z[k] - c[k];
+                dq += t * t;
+            }
+            let s = -self.beta_x * dx - self.beta_q * dq;
+            best = best.max(s);
+            h.push(s);
+        }
+        let mut sum = 0.0;
+        for v in h.iter_mut() {
+            *v = (*v - best).exp();
+            sum += *v;
+        }
+        for v in h.iter_mut() {
+            *v /= sum;
+        }
+    }
+
+    /// Eq. 5.3: ẑ = W h.
+    fn output(&self, h: &[f64], zhat: &mut [f64]) {
+        let d = self.n + self.m;
+        zhat.iter_mut().for_each(|v| *v = 0.0);
+        for (col, &hi) in self.out.chunks_exact(d).zip(h) {
+            for k in 0..d {
+                zhat[k] += hi * col[k];
+            }
+        }
+    }
+
+    /// Parameter sharing (§5.2): a unit centred at the sample an LLM just
+    /// inserted a prototype for; its output column copies that of the
+    /// nearest unit (in normalised z).
+    pub fn add_unit(&mut self, x: &[f64], q: &[f64]) -> Result<(), OarbfError> {
+        self.check(x, q)?;
+        let d = self.n + self.m;
+        let mut z = std::mem::take(&mut self.z);
+        z.resize(d, 0.0);
+        self.normalise(x, q, &mut z);
+        let nearest = self
+            .centres
+            .chunks_exact(d)
+            .map(|c| {
+                c.iter()
+                    .zip(&z)
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f64>()
+            })
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, _)| i)
+            .expect("the net has at least its first unit");
+        let col = self.out[nearest * d..(nearest + 1) * d].to_vec();
+        self.centres.extend_from_slice(&z);
+        self.out.extend_from_slice(&col);
+        self.z = z;
+        Ok(())
+    }
+
+    /// Eq. 5.4–5.5: one gradient step on E = ½·w·‖z − ẑ‖² for the sample
+    /// (x, q) with Goal-Babbling weight `w` (the ½ only rescales η, as for
+    /// the LLM).
+    pub fn train(&mut self, x: &[f64], q: &[f64], w: f64) -> Result<(), OarbfError> {
+        self.check(x, q)?;
+        if !(w.is_finite() && w >= 0.0) {
+            return Err(OarbfError::NonFinite {
+                what: "weight",
+                values: vec![w],
+            });
+        }
+        if w == 0.0 {
+            return Ok(());
+        }
+        let d = self.n + self.m;
+        let (mut z, mut zhat, mut h) = (
+            std::mem::take(&mut self.z),
+            std::mem::take(&mut self.zhat),
+            std::mem::take(&mut self.h),
+        );
+        z.resize(d, 0.0);
+        zhat.resize(d, 0.0);
+        self.normalise(x, q, &mut z);
+        self.activations(&z, &mut h);
+        self.output(&h, &mut zhat);
+        let g = self.eta * w;
+        for (col, &hi) in self.out.chunks_exact_mut(d).zip(&h) {
+            for k in 0..d {
+                col[k] += g * (z[k] - zhat[k]) * hi;
+            }
+        }
+        (self.z, self.zhat, self.h) = (z, zhat, h);
+        Ok(())
+    }
+}
+
+/// Reusable buffers for feedback-loop queries; sized for a net, so that a
+/// query allocates nothing (until the net outgrows `capacity` units).
+#[derive(Debug, Clone)]
+pub struct Query {
+    pub params: QueryParams,
+    h: Vec<f64>,
+    z: Vec<f64>,
+    zhat: Vec<f64>,
+}
+
+impl Query {
+    /// Buffers for up to `capacity` units of a net with `dim` = n + m.
+    pub fn new(params: QueryParams, dim: usize, capacity: usize) -> Self {
+        Query {
+            params,
+            h: Vec::with_capacity(capacity),
+            z: vec![0.0; dim],
+            zhat: vec![0.0; dim],
+        }
+    }
+
+    /// IK through the feedback loop (Fig. 5.1.2a): drive with x* (metres),
+    /// start from q_prev (radians), feed q̂ back until x̂ reproduces x*
+    /// within E_th or q̂ reaches a fixed point. Writes q̂ to `q_out` and the
+    /// net's own x̂ to `x_out`.
+    pub fn ik(
+        &mut self,
+        net: &Oarbf,
+        x_target: &[f64],
+        q_prev: &[f64],
+        q_out: &mut [f64],
+        x_out: &mut [f64],
+    ) -> Result<QueryOutcome, OarbfError> {
+        self.run(net, true, x_target, q_prev, q_out, x_out)
+    }
+
+    /// FK through the feedback loop (Fig. 5.1.2b): drive with q* (radians),
+    /// start from x_prev (metres), feed x̂ back. Writes x̂ to `x_out` and the
+    /// net's own q̂ to `q_out`.
+    pub fn fk(
+        &mut self,
+        net: &Oarbf,
+        q_target: &[f64],
+        x_prev: &[f64],
+        x_out: &mut [f64],
+        q_out: &mut [f64],
+    ) -> Result<QueryOutcome, OarbfError> {
+        self.run(net, false, q_target, x_prev, q_out, x_out)
+    }
+
+    fn run(
+        &mut self,
+        net: &Oarbf,
+        inverse: bool,
+        driven: &[f64],
+        start: &[f64],
+        q_out: &mut [f64],
+        x_out: &mut [f64],
+    ) -> Result<QueryOutcome, OarbfError> {
+        let (n, m) = (net.n, net.m);
+        let d = n + m;
+        let (x0, q0) = if inverse {
+            (driven, start)
+        } else {
+            (start, driven)
+        };
+        net.check(x0, q0)?;
+        if q_out.len() != m || x_out.len() != n {
+            return Err(OarbfError::Dimension {
+                what: "output buffer",
+                got: q_out.len() + x_out.len(),
+                expected: d,
+            });
+        }
+        self.z.resize(d, 0.0);
+        self.zhat.resize(d, 0.0);
+        net.normalise(x0, q0, &mut self.z);
+        // The driven half occupies [dr.0, dr.1) of z, the fed-back half the rest.
+        let dr = if inverse { (0, n) } else { (n, d) };
+        let mut outcome = QueryOutcome {
+            iterations: 0,
+            converged: false,
+            residual: f64::INFINITY,
+        };
+        for it in 1..=self.params.max_iterations {
+            net.activations(&self.z, &mut self.h);
+            net.output(&self.h, &mut self.zhat);
+            // Residual of the driven half, in metres or radians.
+            let mut r2 = 0.0;
+            for k in dr.0..dr.1 {
+                let e = net.denormalise(k, self.zhat[k]) - net.denormalise(k, self.z[k]);
+                r2 += e * e;
+            }
+            let mut moved = 0.0f64;
+            for k in (0..d).filter(|k| !(dr.0..dr.1).contains(k)) {
+                moved = moved.max((self.zhat[k] - self.z[k]).abs());
+                self.z[k] = self.zhat[k];
+            }
+            outcome = QueryOutcome {
+                iterations: it,
+                converged: false,
+                residual: r2.sqrt(),
+            };
+            if outcome.residual <= self.params.e_th || moved < self.params.fixed_point_tol {
+                outcome.converged = true;
+                break;
+            }
+        }
+        // Results: the fed-back half as answer, the driven half's reconstruction.
+        for k in 0..n {
+            x_out[k] = net.denormalise(k, if inverse { self.zhat[k] } else { self.z[k] });
+        }
+        for k in 0..m {
+            q_out[k] = net.denormalise(
+                n + k,
+                if inverse {
+                    self.z[n + k]
+                } else {
+                    self.zhat[n + k]
+                },
+            );
+        }
+        Ok(outcome)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn net() -> Oarbf {
+        Oarbf::new(&[[-1.0, 1.0]], &[[-2.0, 2.0]], &[0.5], &[1.0], 5.0, 0.5).unwrap()
+    }
+
+    #[test]
+    fn first_unit_reproduces_home_and_beta_q_follows_eq_5_2() {
+        let n = net();
+        assert_eq!(n.units(), 1);
+        assert_eq!(n.beta_q(), 5.0);
+        let wide = Oarbf::new(
+            &[[-1.0, 1.0]; 2],
+            &[[-1.0, 1.0]; 10],
+            &[0.0; 2],
+            &[0.0; 10],
+            5.0,
+            0.1,
+        )
+        .unwrap();
+        assert!((wide.beta_q() - 1.0).abs() < 1e-15, "n/m·βx = 2/10·5");
+        // One unit: h = 1, ẑ = its column = z_home for any input.
+        let mut q = Query::new(QueryParams::default(), 2, 4);
+        let (mut qo, mut xo) = ([0.0], [0.0]);
+        let o = q.ik(&n, &[0.5], &[-1.0], &mut qo, &mut xo).unwrap();
+        assert!((qo[0] - 1.0).abs() < 1e-12 && (xo[0] - 0.5).abs() < 1e-12);
+        assert!(o.converged);
+    }
+
+    /// Eq. 5.1 by hand: two units at z = (0, 0) and (1, 0) (normalised), input
+    /// z = (0.5, 0): equal distances → h = (½, ½).
+    #[test]
+    fn activations_by_hand() {
+        let mut n = Oarbf::new(&[[-1.0, 1.0]], &[[-1.0, 1.0]], &[0.0], &[0.0], 2.0, 0.1).unwrap();
+        n.add_unit(&[1.0], &[0.0]).unwrap();
+        let mut h = Vec::new();
+        n.activations(&[0.5, 0.0], &mut h);
+        assert!((h[0] - 0.5).abs() < 1e-15 && (h[1] - 0.5).abs() < 1e-15);
+        // z = (0, 0.5): a₀ = exp(−βq·0.25), a₁ = exp(−βx·1 − βq·0.25) → h₀ = 1/(1+e⁻²).
+        n.activations(&[0.0, 0.5], &mut h);
+        assert!((h[0] - 1.0 / (1.0 + (-2.0f64).exp())).abs() < 1e-15);
+        assert!((h.iter().sum::<f64>() - 1.0).abs() < 1e-15);
+    }
+
+    /// Parameter sharing: the new unit copies its nearest unit's column, so
+    /// the output at the old unit's centre hardly changes.
+    #[test]
+    fn added_unit_copies_nearest_column() {
+        let mut n = net();
+        n.add_unit(&[-0.5], &[-1.0]).unwrap();
+        assert_eq!(n.units(), 2);
+        assert_eq!(&n.out[2..4], &n.out[0..2]);
+        assert!(n.add_unit(&[0.0, 1.0], &[0.0]).is_err());
+        assert!(n.add_unit(&[f64::NAN], &[0.0]).is_err());
+    }
+
+    /// Eq. 5.5: a gradient step reduces the weighted error on its sample; a
+    /// zero weight changes nothing.
+    #[test]
+    fn training_descends_and_learns_a_line() {
+        // x = q/2 on [−1, 1] × [−2, 2]: normalised x_n = q_n.
+        let mut n = Oarbf::new(&[[-1.0, 1.0]], &[[-2.0, 2.0]], &[0.0], &[0.0], 5.0, 0.5).unwrap();
+        for k in -4..=4 {
+            let q = k as f64 * 0.45;
+            n.add_unit(&[q / 2.0], &[q]).unwrap();
+        }
+        let before = n.clone();
+        n.train(&[0.3], &[0.6], 0.0).unwrap();
+        assert_eq!(n, before);
+        for _ in 0..300 {
+            for k in -20..=20 {
+                let q = k as f64 * 0.09;
+                n.train(&[q / 2.0], &[q], 1.0).unwrap();
+            }
+        }
+        let mut query = Query::new(
+            QueryParams {
+                e_th: 1e-4,
+                ..Default::default()
+            },
+            2,
+            16,
+        );
+        let (mut qo, mut xo) = ([0.0], [0.0]);
+        for target in [-0.6, -0.2, 0.1, 0.55] {
+            let o = query.ik(&n, &[target], &[0.0], &mut qo, &mut xo).unwrap();
+            assert!(
+                (qo[0] - 2.0 * target).abs() < 0.05,
+                "IK({target}) = {} ({o:?})",
+                qo[0]
+            );
+            let o = query
+                .fk(&n, &[2.0 * target], &[0.0], &mut xo, &mut qo)
+                .unwrap();
+            assert!((xo[0] - target).abs() < 0.03, "FK = {} ({o:?})", xo[0]);
+        }
+        assert!(n.train(&[0.0], &[f64::INFINITY], 1.0).is_err());
+        assert!(n.train(&[0.0], &[0.0], f64::NAN).is_err());
+    }
+
+    /// Two solutions for the same x (x = |q|): the feedback loop answers the
+    /// one on the side of the previous posture.
+    #[test]
+    fn feedback_loop_keeps_the_branch_of_the_previous_posture() {
+        let mut n = Oarbf::new(&[[0.0, 1.0]], &[[-1.0, 1.0]], &[0.5], &[0.5], 5.0, 0.5).unwrap();
+        for k in 1..=10 {
+            let q = k as f64 * 0.1;
+            n.add_unit(&[q], &[q]).unwrap();
+            n.add_unit(&[q], &[-q]).unwrap();
+        }
+        for _ in 0..400 {
+            for k in 1..=40 {
+                let q = k as f64 * 0.025;
+                n.train(&[q], &[q], 1.0).unwrap();
+                n.train(&[q], &[-q], 1.0).unwrap();
+            }
+        }
+        let mut query = Query::new(QueryParams::default(), 2, 32);
+        let (mut qo, mut xo) = ([0.0], [0.0]);
+        for target in [0.3, 0.5, 0.8] {
+            query.ik(&n, &[target], &[0.6], &mut qo, &mut xo).unwrap();
+            assert!((qo[0] - target).abs() < 0.08, "up: {}", qo[0]);
+            query.ik(&n, &[target], &[-0.6], &mut qo, &mut xo).unwrap();
+            assert!((qo[0] + target).abs() < 0.08, "down: {}", qo[0]);
+        }
+    }
+}

@@ -1,0 +1,377 @@
+//! Associative Goal Babbling runner (Table 5.3.1): the scenario's branches
+//! (home postures) explore one after the other, each with its own LLM, all
+//! feeding one OARBF; then IK/FK through the OARBF feedback loop from every
+//! home posture on the training and test goals.
+
+use crate::experiment::run_seed;
+use crate::scenario::Scenario;
+use babble::associative::AssociativeGb;
+use babble::oarbf::Query;
+use babble::rng::Rng;
+use babble::stats::{self, distance as dist};
+use babble::Signal;
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Epochs between two points of the OARBF learning curve.
+pub const CURVE_EVERY: u64 = 10;
+
+/// The planar arm's solution branch: the sign of its curvature (the sum of
+/// the joint angles after the base joint); curvature-up and curvature-down
+/// postures of Fig. 5.3.1b have opposite signs.
+pub fn curvature_sign(q: &[f64]) -> f64 {
+    q[1..].iter().sum::<f64>().signum()
+}
+
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct BranchResult {
+    pub name: String,
+    pub llm_ik_rmse_m: f64,
+    pub llm_ik_rmse_test_m: f64,
+    pub oarbf_ik_rmse_train_m: f64,
+    pub oarbf_ik_rmse_test_m: f64,
+    pub oarbf_fk_rmse_train_m: f64,
+    pub oarbf_fk_rmse_test_m: f64,
+    /// Share of OARBF IK answers (training and test goals, from this home)
+    /// whose curvature sign is the home posture's.
+    pub consistency: f64,
+    /// Largest joint change between consecutive OARBF IK answers along a
+    /// straight task-space path (rad).
+    pub max_joint_jump_rad: f64,
+    pub ik_iterations_mean: f64,
+    pub ik_converged_share: f64,
+    /// OARBF IK RMSE on the training goals from this home, every
+    /// `CURVE_EVERY` epochs of the whole run.
+    pub curve_oarbf_ik_m: Vec<f64>,
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct AssocRun {
+    pub units: usize,
+    pub prototypes: Vec<usize>,
+    pub branches: Vec<BranchResult>,
+}
+
+fn ik_errors(
+    sc: &Scenario,
+    a: &AssociativeGb,
+    q: &mut Query,
+    goals: &[Vec<f64>],
+    q_prev: &[f64],
+) -> (Vec<f64>, Vec<Vec<f64>>, Vec<(usize, bool)>) {
+    let (n, m) = (sc.robot.dim(), sc.robot.dof());
+    let (mut qo, mut xo, mut x) = (vec![0.0; m], vec![0.0; n], vec![0.0; n]);
+    let mut errs = Vec::with_capacity(goals.len());
+    let mut answers = Vec::with_capacity(goals.len());
+    let mut its = Vec::with_capacity(goals.len());
+    for g in goals {
+        let o = q
+            .ik(a.net(), g, q_prev, &mut qo, &mut xo)
+            .expect("goals are checked");
+        babble::babbling::clamp_to_limits(&mut qo, sc.robot.limits());
+        sc.robot.fk(&qo, &mut x);
+        errs.push(dist(&x, g));
+        answers.push(qo.clone());
+        its.push((o.iterations, o.converged));
+    }
+    (errs, answers, its)
+}
+
+fn evaluate(sc: &Scenario, a: &AssociativeGb, b: usize, q: &mut Query) -> BranchResult {
+    let br = &a.branches()[b];
+    let (n, m) = (sc.robot.dim(), sc.robot.dof());
+    let llm_err = |goals: &[Vec<f64>]| -> Vec<f64> {
+        goals
+            .iter()
+            .map(|g| dist(&sc.robot.fk_vec(&br.gb.estimate(g).unwrap()), g))
+            .collect()
+    };
+    let (ik_tr, ans_tr, it_tr) = ik_errors(sc, a, q, &sc.train, &br.q_home);
+    let (ik_te, ans_te, it_te) = ik_errors(sc, a, q, &sc.test, &br.q_home);
+    let sign = curvature_sign(&br.q_home);
+    let all: Vec<&Vec<f64>> = ans_tr.iter().chain(&ans_te).collect();
+    let consistent = all.iter().filter(|q| curvature_sign(q) == sign).count();
+    // FK: drive with this branch's LLM posture for each goal, start at x_home.
+    let (mut xo, mut qo) = (vec![0.0; n], vec![0.0; m]);
+    let mut fk_err = |goals: &[Vec<f64>]| -> Vec<f64> {
+        goals
+            .iter()
+            .map(|g| {
+                let qs = br.gb.estimate(g).unwrap();
+                q.fk(a.net(), &qs, &br.x_home, &mut xo, &mut qo).unwrap();
+                dist(&xo, &sc.robot.fk_vec(&qs))
+            })
+            .collect()
+    };
+    let (fk_tr, fk_te) = (fk_err(&sc.train), fk_err(&sc.test));
+    // Straight path from the first to the last training goal, 100 steps,
+    // each query starting from the previous answer.
+    let (p0, p1) = (&sc.train[0], &sc.train[sc.train.len() - 1]);
+    let mut prev = br.q_home.clone();
+    let (mut qa, mut xa) = (vec![0.0; m], vec![0.0; n]);
+    let mut jump: f64 = 0.0;
+    for k in 0..=100 {
+        let t = k as f64 / 100.0;
+        let x: Vec<f64> = p0.iter().zip(p1).map(|(a, b)| a + t * (b - a)).collect();
+        q.ik(a.net(), &x, &prev, &mut qa, &mut xa).unwrap();
+        if k > 0 {
+            jump = qa
+                .iter()
+                .zip(&prev)
+                .map(|(a, b)| (a - b).abs())
+                .fold(jump, f64::max);
+        }
+        prev.copy_from_slice(&qa);
+    }
+    let its: Vec<(usize, bool)> = it_tr.into_iter().chain(it_te).collect();
+    let test_rmse = |v: &[f64]| {
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            stats::rmse(v)
+        }
+    };
+    BranchResult {
+        name: br.name.clone(),
+        llm_ik_rmse_m: stats::rmse(&llm_err(&sc.train)),
+        llm_ik_rmse_test_m: test_rmse(&llm_err(&sc.test)),
+        oarbf_ik_rmse_train_m: stats::rmse(&ik_tr),
+        oarbf_ik_rmse_test_m: test_rmse(&ik_te),
+        oarbf_fk_rmse_train_m: stats::rmse(&fk_tr),
+        oarbf_fk_rmse_test_m: test_rmse(&fk_te),
+        consistency: consistent as f64 / all.len() as f64,
+        max_joint_jump_rad: jump,
+        ik_iterations_mean: stats::mean(&its.iter().map(|i| i.0 as f64).collect::<Vec<_>>()),
+        ik_converged_share: its.iter().filter(|i| i.1).count() as f64 / its.len() as f64,
+        curve_oarbf_ik_m: Vec::new(),
+    }
+}
+
+/// One run; `tick` once per epoch.
+pub fn run_assoc_one(
+    sc: &Scenario,
+    signal: Signal,
+    run: usize,
+    tick: &(dyn Fn() + Sync),
+) -> AssocRun {
+    let cfg = sc.oarbf.as_ref().expect("an [oarbf] section");
+    let seed = run_seed(sc.seed, signal, run);
+    let mut params = sc.learning.clone();
+    params.signal = signal;
+    let homes: Vec<(String, Vec<f64>, Vec<f64>)> = if sc.branches.is_empty() {
+        vec![("home".into(), sc.home.clone(), sc.x_home.clone())]
+    } else {
+        sc.branches
+            .iter()
+            .map(|b| (b.name.clone(), b.home.clone(), b.x_home.clone()))
+            .collect()
+    };
+    let epochs: Vec<u64> = if sc.branches.is_empty() {
+        vec![500]
+    } else {
+        sc.branches.iter().map(|b| b.epochs).collect()
+    };
+    let mut a = AssociativeGb::new(
+        params,
+        sc.robot.limits().to_vec(),
+        &homes,
+        sc.train.clone(),
+        &sc.workspace,
+        cfg.beta_x,
+        seed,
+    )
+    .expect("scenario was validated");
+    let mut obs_rng = Rng::derive(seed, &[0x0B5]);
+    let mut query = Query::new(cfg.query, sc.robot.dim() + sc.robot.dof(), 1024);
+    let mut x = vec![0.0; sc.robot.dim()];
+    let mut curves = vec![Vec::new(); homes.len()];
+    let mut total = 0u64;
+    for (b, &e) in epochs.iter().enumerate() {
+        a.switch_to(b).expect("branch exists");
+        for _ in 0..e {
+            loop {
+                let q = a.next_command();
+                sc.robot.fk(q, &mut x);
+                if sc.noise_m > 0.0 {
+                    for v in x.iter_mut() {
+                        *v += sc.noise_m * obs_rng.normal();
+                    }
+                }
+                if a.observe(&x).expect("finite").epoch_done {
+                    break;
+                }
+            }
+            let gb = a.active_gb();
+            let errs: Vec<f64> = gb
+                .goals()
+                .iter()
+                .map(|g| {
+                    let mut o = sc.robot.fk_vec(&gb.estimate(g).unwrap());
+                    if sc.noise_m > 0.0 {
+                        o.iter_mut()
+                            .for_each(|v| *v += sc.noise_m * obs_rng.normal());
+                    }
+                    dist(&o, g)
+                })
+                .collect();
+            a.end_epoch(&errs).expect("one error per goal");
+            total += 1;
+            if total % CURVE_EVERY == 0 {
+                for (k, (_, qh, _)) in homes.iter().enumerate() {
+                    let (ik, _, _) = ik_errors(sc, &a, &mut query, &sc.train, qh);
+                    curves[k].push(stats::rmse(&ik));
+                }
+            }
+            tick();
+        }
+    }
+    let mut branches: Vec<BranchResult> = (0..homes.len())
+        .map(|b| evaluate(sc, &a, b, &mut query))
+        .collect();
+    for (b, c) in branches.iter_mut().zip(curves) {
+        b.curve_oarbf_ik_m = c;
+    }
+    AssocRun {
+        units: a.net().units(),
+        prototypes: a.branches().iter().map(|b| b.gb.llm().len()).collect(),
+        branches,
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct AssocReport {
+    pub scenario: String,
+    pub signal: String,
+    pub runs: usize,
+    pub epochs_per_branch: Vec<u64>,
+    pub units_mean: f64,
+    pub prototypes_mean: Vec<f64>,
+    /// Means over runs; `consistency` is the smallest over runs.
+    pub branches: Vec<BranchResult>,
+    pub curve_every_epochs: u64,
+    pub wall_s: f64,
+}
+
+pub fn run_assoc_experiment(
+    sc: &Scenario,
+    signal: Signal,
+    runs: usize,
+    progress: bool,
+) -> AssocReport {
+    let start = Instant::now();
+    let epochs: Vec<u64> = if sc.branches.is_empty() {
+        vec![500]
+    } else {
+        sc.branches.iter().map(|b| b.epochs).collect()
+    };
+    let bar = if progress {
+        ProgressBar::new(runs as u64 * epochs.iter().sum::<u64>())
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {pos}/{len} run-epochs, eta {eta}",
+        )
+        .unwrap()
+        .progress_chars("=> "),
+    );
+    let results: Vec<AssocRun> = (0..runs)
+        .into_par_iter()
+        .map(|r| run_assoc_one(sc, signal, r, &|| bar.inc(1)))
+        .collect();
+    bar.finish_and_clear();
+    let nb = results[0].branches.len();
+    let mean =
+        |f: &dyn Fn(&AssocRun) -> f64| stats::mean(&results.iter().map(f).collect::<Vec<_>>());
+    let branches = (0..nb)
+        .map(|b| {
+            let col = |f: &dyn Fn(&BranchResult) -> f64| mean(&|r: &AssocRun| f(&r.branches[b]));
+            let len = results[0].branches[b].curve_oarbf_ik_m.len();
+            BranchResult {
+                name: results[0].branches[b].name.clone(),
+                llm_ik_rmse_m: col(&|x| x.llm_ik_rmse_m),
+                llm_ik_rmse_test_m: col(&|x| x.llm_ik_rmse_test_m),
+                oarbf_ik_rmse_train_m: col(&|x| x.oarbf_ik_rmse_train_m),
+                oarbf_ik_rmse_test_m: col(&|x| x.oarbf_ik_rmse_test_m),
+                oarbf_fk_rmse_train_m: col(&|x| x.oarbf_fk_rmse_train_m),
+                oarbf_fk_rmse_test_m: col(&|x| x.oarbf_fk_rmse_test_m),
+                consistency: results
+                    .iter()
+                    .map(|r| r.branches[b].consistency)
+                    .fold(1.0, f64::min),
+                max_joint_jump_rad: results
+                    .iter()
+                    .map(|r| r.branches[b].max_joint_jump_rad)
+                    .fold(0.0, f64::max),
+                ik_iterations_mean: col(&|x| x.ik_iterations_mean),
+                ik_converged_share: col(&|x| x.ik_converged_share),
+                curve_oarbf_ik_m: (0..len)
+                    .map(|k| {
+                        stats::mean(
+                            &results
+                                .iter()
+                                .map(|r| r.branches[b].curve_oarbf_ik_m[k])
+                                .collect::<Vec<_>>(),
+                        )
+                    })
+                    .collect(),
+            }
+        })
+        .collect();
+    AssocReport {
+        scenario: sc.name.clone(),
+        signal: signal.name().into(),
+        runs,
+        epochs_per_branch: epochs,
+        units_mean: mean(&|r| r.units as f64),
+        prototypes_mean: (0..nb)
+            .map(|b| mean(&|r: &AssocRun| r.prototypes[b] as f64))
+            .collect(),
+        branches,
+        curve_every_epochs: CURVE_EVERY,
+        wall_s: start.elapsed().as_secs_f64(),
+    }
+}
+
+pub fn format_assoc_report(r: &AssocReport) -> String {
+    let mm = |v: f64| v * 1e3;
+    let mut s = format!(
+        "scenario {}: {} runs, signal {}, epochs per branch {:?}; OARBF units {:.1} (LLM prototypes per branch {:?})\n\n",
+        r.scenario, r.runs, r.signal, r.epochs_per_branch, r.units_mean,
+        r.prototypes_mean.iter().map(|p| format!("{p:.1}")).collect::<Vec<_>>()
+    );
+    s += &format!(
+        "{:<16} {:>9} {:>9} {:>10} {:>10} {:>10} {:>10} {:>8} {:>9} {:>7}\n",
+        "branch",
+        "LLM IK",
+        "LLM test",
+        "OARBF IK",
+        "IK test",
+        "OARBF FK",
+        "FK test",
+        "consist.",
+        "jump rad",
+        "iters"
+    );
+    for b in &r.branches {
+        s += &format!(
+            "{:<16} {:>9.2} {:>9.2} {:>10.2} {:>10.2} {:>10.2} {:>10.2} {:>8.3} {:>9.3} {:>7.1}\n",
+            b.name,
+            mm(b.llm_ik_rmse_m),
+            mm(b.llm_ik_rmse_test_m),
+            mm(b.oarbf_ik_rmse_train_m),
+            mm(b.oarbf_ik_rmse_test_m),
+            mm(b.oarbf_fk_rmse_train_m),
+            mm(b.oarbf_fk_rmse_test_m),
+            b.consistency,
+            b.max_joint_jump_rad,
+            b.ik_iterations_mean
+        );
+    }
+    s += "(RMSE in mm; consistency: smallest share over runs; jump: largest over runs)\n";
+    s += &format!("\n{:.1} s wall\n", r.wall_s);
+    s
+}
