@@ -10,7 +10,8 @@ use anyhow::{anyhow, Result};
 use babble::protocol::services::{self, STATUS};
 use babble::protocol::validate::Control;
 use babble::protocol::{
-    answer, run_mode, verdict, DemoVerdict, Status, Text, MAX_DIM, MAX_JOINTS, PROTOCOL_VERSION,
+    answer, goal_flag, run_mode, verdict, DemoVerdict, Status, Text, MAX_DIM, MAX_JOINTS,
+    PROTOCOL_VERSION,
 };
 use babble::strategy::{DemoVerdict as Verdict, Mode};
 use crossbeam::channel::{Receiver, Sender};
@@ -225,13 +226,61 @@ impl Daemon {
                 Ok(()) => control_answer(answer::OK, &format!("removed goal {i}"), &[]),
                 Err(e) => control_answer(answer::REJECTED, &e.to_string(), &[]),
             },
-            Control::ListGoals => {
-                let flat: Vec<f64> = self.sess.gb.goals().iter().flatten().copied().collect();
-                control_answer(
-                    answer::OK,
-                    &format!("{} goals", self.sess.gb.goals().len()),
-                    &flat,
-                )
+            Control::ListGoals(from) => {
+                let goals = self.sess.gb.goals();
+                let dim = goals.first().map_or(1, |g| g.len());
+                let per = MAX_JOINTS / dim;
+                let flat: Vec<f64> = goals
+                    .iter()
+                    .skip(from as usize)
+                    .take(per)
+                    .flatten()
+                    .copied()
+                    .collect();
+                control_answer(answer::OK, &format!("{} goals", goals.len()), &flat)
+            }
+            Control::Curve(from) => {
+                let c = &self.sess.curve;
+                let flat: Vec<f64> = c
+                    .iter()
+                    .skip(from as usize)
+                    .take(MAX_JOINTS / 3)
+                    .flatten()
+                    .copied()
+                    .collect();
+                control_answer(answer::OK, &format!("{} epochs", c.len()), &flat)
+            }
+            Control::GoalInfo(from) => {
+                let gb = &mut self.sess.gb;
+                let scores = gb.scores();
+                let st = gb.strategy();
+                let pmf = st.pmf();
+                let goals = gb.goals();
+                let dim = goals.first().map_or(1, |g| g.len());
+                let per = MAX_JOINTS / (dim + 3);
+                let mut flat = Vec::new();
+                for (i, g) in goals.iter().enumerate().skip(from as usize).take(per) {
+                    let mut flags = 0;
+                    if st.is_train(i) {
+                        flags |= goal_flag::TRAIN;
+                    }
+                    if st.is_demo(i) {
+                        flags |= goal_flag::DEMO;
+                    }
+                    if let Some(p) = pmf {
+                        if p.novel.contains(&i) {
+                            flags |= goal_flag::NOVEL;
+                        }
+                        if p.auxiliary.contains(&i) {
+                            flags |= goal_flag::AUXILIARY;
+                        }
+                    }
+                    flat.extend_from_slice(g);
+                    flat.push(flags as f64);
+                    flat.push(scores.get(i).copied().unwrap_or(f64::NAN));
+                    flat.push(gb.errors().latest(i).unwrap_or(f64::NAN));
+                }
+                control_answer(answer::OK, &format!("{} goals", goals.len()), &flat)
             }
         }
     }

@@ -56,6 +56,8 @@ pub struct Session {
     last_val_errors: Vec<f64>,
     pub val_rmse_m: f64,
     pub test_rmse_m: f64,
+    /// (epoch, validation RMSE, test RMSE) of every epoch since start (m).
+    pub curve: Vec<[f64; 3]>,
     demos: VecDeque<DemoTry>,
     current_demo: Option<DemoTry>,
     command: Vec<f64>,
@@ -74,6 +76,7 @@ impl Session {
             last_val_errors: Vec::new(),
             val_rmse_m: f64::NAN,
             test_rmse_m: f64::NAN,
+            curve: Vec::new(),
             demos: VecDeque::new(),
             current_demo: None,
             command: vec![0.0; m],
@@ -185,6 +188,8 @@ impl Session {
             rmse(&self.test_errors)
         };
         self.last_val_errors = self.val_errors.clone();
+        self.curve
+            .push([self.gb.epoch() as f64, self.val_rmse_m, self.test_rmse_m]);
         self.phase = Phase::Babble;
         Ok(Some(Event::Epoch {
             epoch: self.gb.epoch(),

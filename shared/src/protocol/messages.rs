@@ -209,7 +209,23 @@ pub mod op {
     pub const SET_HOME: u32 = 4;
     pub const ADD_GOAL: u32 = 5;
     pub const REMOVE_GOAL: u32 = 6;
+    /// Goals from `index` on, as many whole goals as fit in `values`;
+    /// reason "N goals" (the total).
     pub const LIST_GOALS: u32 = 7;
+    /// The learning curve from entry `index` on: (epoch, validation RMSE m,
+    /// test RMSE m) triples; reason "N epochs".
+    pub const CURVE: u32 = 8;
+    /// Goals from `index` on with their state: position, flags (goal_flag),
+    /// selection score, latest error E(g) (m, NaN if none).
+    pub const GOAL_INFO: u32 = 9;
+}
+
+/// Bits of a goal's flags in a GOAL_INFO answer.
+pub mod goal_flag {
+    pub const TRAIN: u32 = 1;
+    pub const DEMO: u32 = 2;
+    pub const NOVEL: u32 = 4;
+    pub const AUXILIARY: u32 = 8;
 }
 
 /// client → daemon: a control operation.

@@ -7,6 +7,7 @@
 
 pub mod messages;
 pub mod services;
+pub mod status_json;
 pub mod validate;
 
 pub use messages::*;

@@ -105,10 +105,17 @@ pub enum Control {
     Pause,
     Resume,
     Save,
-    SetHome { q: Joints },
+    SetHome {
+        q: Joints,
+    },
     AddGoal(Pos),
     RemoveGoal(u32),
-    ListGoals,
+    /// Paged from this goal index.
+    ListGoals(u32),
+    /// Paged from this curve entry.
+    Curve(u32),
+    /// Paged from this goal index.
+    GoalInfo(u32),
 }
 
 /// A message babble receives.
@@ -322,7 +329,9 @@ impl Received for ControlRequest {
             op::PAUSE => Control::Pause,
             op::RESUME => Control::Resume,
             op::SAVE => Control::Save,
-            op::LIST_GOALS => Control::ListGoals,
+            op::LIST_GOALS => Control::ListGoals(self.index),
+            op::CURVE => Control::Curve(self.index),
+            op::GOAL_INFO => Control::GoalInfo(self.index),
             op::SET_HOME => Control::SetHome {
                 q: joints("home posture", self.count, &self.values, l, true)?,
             },

@@ -1,0 +1,216 @@
+//! babblectl as an operator runs it: every verb against a real babbled +
+//! babble-sim (lockstep) over real iceoryx2 services, and the error paths.
+
+use babble_tests::{bin, unique_prefix, workspace, Proc, TempDir};
+use serde_json::Value;
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+fn ctl(prefix: &str, args: &[&str]) -> Output {
+    Command::new(bin("babblectl", "babblectl"))
+        .args(["--prefix", prefix])
+        .args(args)
+        .current_dir(workspace())
+        .output()
+        .expect("run babblectl")
+}
+
+fn json(prefix: &str, args: &[&str]) -> Value {
+    let mut a = vec!["--json"];
+    a.extend_from_slice(args);
+    let out = ctl(prefix, &a);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "{args:?}: not JSON ({e}): {}",
+            String::from_utf8_lossy(&out.stdout)
+        )
+    })
+}
+
+fn code(o: &Output) -> i32 {
+    o.status.code().unwrap_or(-1)
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn every_verb_against_a_running_daemon() {
+    let dir = TempDir::new("ctl");
+    let prefix = unique_prefix("ctl");
+    bin("babble-sim", "babble-sim");
+    let _d = Proc(
+        Command::new(bin("babbled", "babbled"))
+            .args([
+                "--scenario",
+                "sim/scenarios/planar10.toml",
+                "--prefix",
+                &prefix,
+                "--lockstep",
+                "--sim",
+                "--state-dir",
+            ])
+            .arg(dir.path().join("state"))
+            .current_dir(workspace())
+            .env("RUST_LOG", "warn")
+            .spawn()
+            .unwrap(),
+    );
+    // Wait until a few epochs have been learned.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let status = loop {
+        let o = ctl(&prefix, &["--json", "status"]);
+        if o.status.success() {
+            let s: Value = serde_json::from_slice(&o.stdout).unwrap();
+            if s["epoch"].as_u64().unwrap() >= 20 {
+                break s;
+            }
+        }
+        assert!(
+            Instant::now() < deadline,
+            "daemon did not learn 20 epochs: {}",
+            stderr(&o)
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    assert_eq!(status["mode"], "intrinsic");
+    assert_eq!(status["robot_connected"], true);
+    assert!(status["val_rmse_m"].as_f64().unwrap() > 0.0);
+    let text = String::from_utf8(ctl(&prefix, &["status"]).stdout).unwrap();
+    assert!(
+        text.contains("mode intrinsic") && text.contains("robot connected"),
+        "{text}"
+    );
+
+    // IK from the current posture and from a given one.
+    let a = json(&prefix, &["ik", "0.0", "0.6"]);
+    assert_eq!(a["status"], "ok");
+    assert_eq!(a["q"].as_array().unwrap().len(), 10);
+    let from = vec!["0.1"; 10].join(",");
+    let b = json(
+        &prefix,
+        &["ik", "0.0", "0.6", "--from", &from, "--solver", "llm"],
+    );
+    assert_eq!(b["solver"], "llm");
+    // FK and the OARBF solver are not served yet: the daemon says so, exit 1.
+    let o = ctl(
+        &prefix,
+        &["fk", "0", "0", "0", "0", "0", "0", "0", "0", "0", "0"],
+    );
+    assert_eq!(code(&o), 1, "{}", stderr(&o));
+    assert!(stderr(&o).contains("OARBF"), "{}", stderr(&o));
+
+    // Demos: known, novel, outside the workspace (exit 1 with the reason).
+    let k = json(&prefix, &["demo", "0.0", "0.6675"]);
+    assert_eq!(k["verdict"], "known", "{k}");
+    let n = json(&prefix, &["demo", "0.95", "0.1"]);
+    assert_eq!(n["verdict"], "novel", "{n}");
+    assert!(n["nnd"].as_f64().unwrap() > 0.0);
+    let o = ctl(&prefix, &["demo", "3.0", "0.0"]);
+    assert_eq!(code(&o), 1);
+    assert!(
+        stderr(&o).contains("outside the workspace"),
+        "{}",
+        stderr(&o)
+    );
+
+    // Goals: list (paged past one answer's capacity), add, remove.
+    let g = json(&prefix, &["goals", "list"]);
+    assert_eq!(
+        g["goals"].as_array().unwrap().len(),
+        34,
+        "33 + the novel demo"
+    );
+    let add = json(&prefix, &["goals", "add", "0.1", "0.5"]);
+    assert_eq!(add["status"], "ok");
+    assert_eq!(
+        json(&prefix, &["goals", "list"])["goals"]
+            .as_array()
+            .unwrap()
+            .len(),
+        35
+    );
+    assert_eq!(json(&prefix, &["goals", "remove", "34"])["status"], "ok");
+    let o = ctl(&prefix, &["goals", "remove", "999"]);
+    assert_eq!(code(&o), 1);
+
+    // Control.
+    assert_eq!(json(&prefix, &["pause"])["status"], "ok");
+    assert_eq!(json(&prefix, &["resume"])["status"], "ok");
+    let s = json(&prefix, &["save"]);
+    assert!(s["reason"].as_str().unwrap().contains("learner.bin"));
+    let o = ctl(
+        &prefix,
+        &["home", "set", &vec!["0.2"; 10].join(","), "--name", "b"],
+    );
+    assert_eq!(code(&o), 1, "set-home is not served until #5");
+
+    // Plots: SVG files with the expected series.
+    for (what, needle) in [
+        ("curve", "validation"),
+        ("interest", "interest per goal"),
+        ("goals", "novel"),
+    ] {
+        let out = dir.path().join(format!("{what}.svg"));
+        let r = json(
+            &prefix,
+            &["plot", "--what", what, "--out", out.to_str().unwrap()],
+        );
+        assert!(r["points"].as_u64().unwrap() >= 20, "{r}");
+        let svg = std::fs::read_to_string(&out).unwrap();
+        assert!(
+            svg.starts_with("<svg") && svg.len() > 5000,
+            "{what}: {} bytes",
+            svg.len()
+        );
+        assert!(svg.contains(needle), "{what} lacks '{needle}'");
+        assert!(
+            svg.matches("<circle").count() >= 20 || svg.contains("<polyline"),
+            "{what} has no data"
+        );
+    }
+
+    // Bench: real round trips, figures reported.
+    let b = json(&prefix, &["bench", "ik", "--n", "500"]);
+    assert_eq!(b["n"], 500);
+    assert!(
+        b["p50_us"].as_f64().unwrap() > 0.0
+            && b["p99_us"].as_f64().unwrap() >= b["p50_us"].as_f64().unwrap()
+    );
+
+    // Usage errors never reach the daemon: exit 2.
+    for args in [
+        vec!["demo", "nan", "0.5"],
+        vec!["demo", "0.1", "0.2", "0.3"],
+        vec!["ik", "0.1"],
+        vec!["fk", "0", "0"],
+        vec!["plot", "--out", "x.png"],
+        vec!["frobnicate"],
+    ] {
+        let o = ctl(&prefix, &args);
+        assert_eq!(code(&o), 2, "{args:?}: {}", stderr(&o));
+    }
+    // Completions.
+    let o = ctl(&prefix, &["completions", "bash"]);
+    assert!(o.status.success() && String::from_utf8_lossy(&o.stdout).contains("babblectl"));
+}
+
+#[test]
+fn no_daemon_is_exit_3_naming_the_prefix() {
+    let prefix = unique_prefix("nobody");
+    let o = ctl(&prefix, &["status"]);
+    assert_eq!(code(&o), 3, "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains(&prefix) && e.contains("babbled") && e.contains("same Unix user"),
+        "{e}"
+    );
+    // Usage errors are found before looking for a daemon.
+    assert_eq!(code(&ctl(&prefix, &["ik", "inf", "0"])), 2);
+}
