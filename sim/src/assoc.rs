@@ -42,6 +42,13 @@ pub struct BranchResult {
     pub max_joint_jump_rad: f64,
     pub ik_iterations_mean: f64,
     pub ik_converged_share: f64,
+    /// Tracked IK (`TRACK_STEPS` steps from x_home): RMSE on training and
+    /// test goals, and consistency.
+    pub oarbf_ik_tracked_rmse_train_m: f64,
+    pub oarbf_ik_tracked_rmse_test_m: f64,
+    pub consistency_tracked: f64,
+    pub oarbf_fk_tracked_rmse_train_m: f64,
+    pub oarbf_fk_tracked_rmse_test_m: f64,
     /// OARBF IK RMSE on the training goals from this home, every
     /// `CURVE_EVERY` epochs of the whole run.
     pub curve_oarbf_ik_m: Vec<f64>,
@@ -79,6 +86,41 @@ fn ik_errors(
     (errs, answers, its)
 }
 
+/// Steps of a tracked IK query: x* moves from x_home to the goal along a
+/// straight line, each step's query starting from the previous answer (as a
+/// controller following a path does).
+pub const TRACK_STEPS: usize = 20;
+
+/// Tracked IK to every goal from (x_home, q_home): errors and final answers.
+fn tracked_ik(
+    sc: &Scenario,
+    a: &AssociativeGb,
+    q: &mut Query,
+    goals: &[Vec<f64>],
+    x_home: &[f64],
+    q_home: &[f64],
+) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let (n, m) = (sc.robot.dim(), sc.robot.dof());
+    let (mut qo, mut xo, mut x) = (vec![0.0; m], vec![0.0; n], vec![0.0; n]);
+    let mut errs = Vec::with_capacity(goals.len());
+    let mut answers = Vec::with_capacity(goals.len());
+    for g in goals {
+        let mut prev = q_home.to_vec();
+        for k in 1..=TRACK_STEPS {
+            let t = k as f64 / TRACK_STEPS as f64;
+            let target: Vec<f64> = x_home.iter().zip(g).map(|(h, g)| h + t * (g - h)).collect();
+            q.ik(a.net(), &target, &prev, &mut qo, &mut xo)
+                .expect("finite");
+            prev.copy_from_slice(&qo);
+        }
+        babble::babbling::clamp_to_limits(&mut qo, sc.robot.limits());
+        sc.robot.fk(&qo, &mut x);
+        errs.push(dist(&x, g));
+        answers.push(qo.clone());
+    }
+    (errs, answers)
+}
+
 fn evaluate(sc: &Scenario, a: &AssociativeGb, b: usize, q: &mut Query) -> BranchResult {
     let br = &a.branches()[b];
     let (n, m) = (sc.robot.dim(), sc.robot.dof());
@@ -106,6 +148,34 @@ fn evaluate(sc: &Scenario, a: &AssociativeGb, b: usize, q: &mut Query) -> Branch
             .collect()
     };
     let (fk_tr, fk_te) = (fk_err(&sc.train), fk_err(&sc.test));
+    // Tracked FK: q* moves from q_home to the branch LLM's posture in
+    // TRACK_STEPS steps, x̂ fed back from the previous answer.
+    let mut fk_tracked = |goals: &[Vec<f64>]| -> Vec<f64> {
+        goals
+            .iter()
+            .map(|g| {
+                let qs = br.gb.estimate(g).unwrap();
+                let mut prev = br.x_home.clone();
+                for k in 1..=TRACK_STEPS {
+                    let t = k as f64 / TRACK_STEPS as f64;
+                    let qt: Vec<f64> = br
+                        .q_home
+                        .iter()
+                        .zip(&qs)
+                        .map(|(h, s)| h + t * (s - h))
+                        .collect();
+                    q.fk(a.net(), &qt, &prev, &mut xo, &mut qo).unwrap();
+                    prev.copy_from_slice(&xo);
+                }
+                dist(&xo, &sc.robot.fk_vec(&qs))
+            })
+            .collect()
+    };
+    let (fkt_tr, fkt_te) = (fk_tracked(&sc.train), fk_tracked(&sc.test));
+    let (tr_err, tr_ans) = tracked_ik(sc, a, q, &sc.train, &br.x_home, &br.q_home);
+    let (te_err, te_ans) = tracked_ik(sc, a, q, &sc.test, &br.x_home, &br.q_home);
+    let tracked: Vec<&Vec<f64>> = tr_ans.iter().chain(&te_ans).collect();
+    let tracked_consistent = tracked.iter().filter(|q| curvature_sign(q) == sign).count();
     // Straight path from the first to the last training goal, 100 steps,
     // each query starting from the previous answer.
     let (p0, p1) = (&sc.train[0], &sc.train[sc.train.len() - 1]);
@@ -145,6 +215,11 @@ fn evaluate(sc: &Scenario, a: &AssociativeGb, b: usize, q: &mut Query) -> Branch
         max_joint_jump_rad: jump,
         ik_iterations_mean: stats::mean(&its.iter().map(|i| i.0 as f64).collect::<Vec<_>>()),
         ik_converged_share: its.iter().filter(|i| i.1).count() as f64 / its.len() as f64,
+        oarbf_ik_tracked_rmse_train_m: stats::rmse(&tr_err),
+        oarbf_ik_tracked_rmse_test_m: test_rmse(&te_err),
+        consistency_tracked: tracked_consistent as f64 / tracked.len() as f64,
+        oarbf_fk_tracked_rmse_train_m: stats::rmse(&fkt_tr),
+        oarbf_fk_tracked_rmse_test_m: test_rmse(&fkt_te),
         curve_oarbf_ik_m: Vec::new(),
     }
 }
@@ -308,6 +383,14 @@ pub fn run_assoc_experiment(
                     .fold(0.0, f64::max),
                 ik_iterations_mean: col(&|x| x.ik_iterations_mean),
                 ik_converged_share: col(&|x| x.ik_converged_share),
+                oarbf_ik_tracked_rmse_train_m: col(&|x| x.oarbf_ik_tracked_rmse_train_m),
+                oarbf_ik_tracked_rmse_test_m: col(&|x| x.oarbf_ik_tracked_rmse_test_m),
+                oarbf_fk_tracked_rmse_train_m: col(&|x| x.oarbf_fk_tracked_rmse_train_m),
+                oarbf_fk_tracked_rmse_test_m: col(&|x| x.oarbf_fk_tracked_rmse_test_m),
+                consistency_tracked: results
+                    .iter()
+                    .map(|r| r.branches[b].consistency_tracked)
+                    .fold(1.0, f64::min),
                 curve_oarbf_ik_m: (0..len)
                     .map(|k| {
                         stats::mean(
@@ -369,6 +452,21 @@ pub fn format_assoc_report(r: &AssocReport) -> String {
             b.consistency,
             b.max_joint_jump_rad,
             b.ik_iterations_mean
+        );
+    }
+    s += &format!(
+        "\ntracked queries ({TRACK_STEPS} steps from the home posture, each from the previous answer):\n{:<16} {:>10} {:>10} {:>8} {:>10} {:>10}\n",
+        "branch", "IK train", "IK test", "consist.", "FK train", "FK test"
+    );
+    for b in &r.branches {
+        s += &format!(
+            "{:<16} {:>10.2} {:>10.2} {:>8.3} {:>10.2} {:>10.2}\n",
+            b.name,
+            mm(b.oarbf_ik_tracked_rmse_train_m),
+            mm(b.oarbf_ik_tracked_rmse_test_m),
+            b.consistency_tracked,
+            mm(b.oarbf_fk_tracked_rmse_train_m),
+            mm(b.oarbf_fk_tracked_rmse_test_m)
         );
     }
     s += "(RMSE in mm; consistency: smallest share over runs; jump: largest over runs)\n";
