@@ -307,8 +307,14 @@ fn oarbf_branches_share_one_network() {
     let base =
         std::fs::read_to_string(workspace().join("sim/scenarios/planar10-oarbf.toml")).unwrap();
     assert_eq!(base.matches("epochs = 1000").count(), 2);
+    assert_eq!(base.matches("max_iterations = 200").count(), 1);
     let sc = dir.path().join("short.toml");
-    std::fs::write(&sc, base.replace("epochs = 1000", "epochs = 50")).unwrap();
+    std::fs::write(
+        &sc,
+        base.replace("epochs = 1000", "epochs = 50")
+            .replace("max_iterations = 200", "max_iterations = 30"),
+    )
+    .unwrap();
     let json = dir.path().join("o.json");
     let out = sim(&[
         "experiment",
