@@ -224,6 +224,24 @@ fn evaluate(sc: &Scenario, a: &AssociativeGb, b: usize, q: &mut Query) -> Branch
     }
 }
 
+/// The branch homes (name, q_home, x_home) and epochs of a scenario.
+fn schedule(sc: &Scenario) -> (Vec<(String, Vec<f64>, Vec<f64>)>, Vec<u64>) {
+    if sc.branches.is_empty() {
+        (
+            vec![("home".into(), sc.home.clone(), sc.x_home.clone())],
+            vec![500],
+        )
+    } else {
+        (
+            sc.branches
+                .iter()
+                .map(|b| (b.name.clone(), b.home.clone(), b.x_home.clone()))
+                .collect(),
+            sc.branches.iter().map(|b| b.epochs).collect(),
+        )
+    }
+}
+
 /// One run; `tick` once per epoch.
 pub fn run_assoc_one(
     sc: &Scenario,
@@ -232,22 +250,44 @@ pub fn run_assoc_one(
     tick: &(dyn Fn() + Sync),
 ) -> AssocRun {
     let cfg = sc.oarbf.as_ref().expect("an [oarbf] section");
+    let homes = schedule(sc).0;
+    let mut query = Query::new(cfg.query, sc.robot.dim() + sc.robot.dof(), 1024);
+    let mut curves = vec![Vec::new(); homes.len()];
+    let a = learn(sc, signal, run, &mut |a, total| {
+        tick();
+        if total % CURVE_EVERY == 0 {
+            for (k, (_, qh, _)) in homes.iter().enumerate() {
+                let (ik, _, _) = ik_errors(sc, a, &mut query, &sc.train, qh);
+                curves[k].push(stats::rmse(&ik));
+            }
+        }
+    });
+    let mut branches: Vec<BranchResult> = (0..homes.len())
+        .map(|b| evaluate(sc, &a, b, &mut query))
+        .collect();
+    for (b, c) in branches.iter_mut().zip(curves) {
+        b.curve_oarbf_ik_m = c;
+    }
+    AssocRun {
+        units: a.net().units(),
+        prototypes: a.branches().iter().map(|b| b.gb.llm().len()).collect(),
+        branches,
+    }
+}
+
+/// Runs the scenario's branch schedule; `after_epoch(learner, epochs so
+/// far)` after every epoch. Returns the trained learner.
+pub fn learn(
+    sc: &Scenario,
+    signal: Signal,
+    run: usize,
+    after_epoch: &mut dyn FnMut(&AssociativeGb, u64),
+) -> AssociativeGb {
+    let cfg = sc.oarbf.as_ref().expect("an [oarbf] section");
     let seed = run_seed(sc.seed, signal, run);
     let mut params = sc.learning.clone();
     params.signal = signal;
-    let homes: Vec<(String, Vec<f64>, Vec<f64>)> = if sc.branches.is_empty() {
-        vec![("home".into(), sc.home.clone(), sc.x_home.clone())]
-    } else {
-        sc.branches
-            .iter()
-            .map(|b| (b.name.clone(), b.home.clone(), b.x_home.clone()))
-            .collect()
-    };
-    let epochs: Vec<u64> = if sc.branches.is_empty() {
-        vec![500]
-    } else {
-        sc.branches.iter().map(|b| b.epochs).collect()
-    };
+    let (homes, epochs) = schedule(sc);
     let mut a = AssociativeGb::new(
         params,
         sc.robot.limits().to_vec(),
@@ -259,9 +299,7 @@ pub fn run_assoc_one(
     )
     .expect("scenario was validated");
     let mut obs_rng = Rng::derive(seed, &[0x0B5]);
-    let mut query = Query::new(cfg.query, sc.robot.dim() + sc.robot.dof(), 1024);
     let mut x = vec![0.0; sc.robot.dim()];
-    let mut curves = vec![Vec::new(); homes.len()];
     let mut total = 0u64;
     for (b, &e) in epochs.iter().enumerate() {
         a.switch_to(b).expect("branch exists");
@@ -293,26 +331,10 @@ pub fn run_assoc_one(
                 .collect();
             a.end_epoch(&errs).expect("one error per goal");
             total += 1;
-            if total % CURVE_EVERY == 0 {
-                for (k, (_, qh, _)) in homes.iter().enumerate() {
-                    let (ik, _, _) = ik_errors(sc, &a, &mut query, &sc.train, qh);
-                    curves[k].push(stats::rmse(&ik));
-                }
-            }
-            tick();
+            after_epoch(&a, total);
         }
     }
-    let mut branches: Vec<BranchResult> = (0..homes.len())
-        .map(|b| evaluate(sc, &a, b, &mut query))
-        .collect();
-    for (b, c) in branches.iter_mut().zip(curves) {
-        b.curve_oarbf_ik_m = c;
-    }
-    AssocRun {
-        units: a.net().units(),
-        prototypes: a.branches().iter().map(|b| b.gb.llm().len()).collect(),
-        branches,
-    }
+    a
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -336,11 +358,7 @@ pub fn run_assoc_experiment(
     progress: bool,
 ) -> AssocReport {
     let start = Instant::now();
-    let epochs: Vec<u64> = if sc.branches.is_empty() {
-        vec![500]
-    } else {
-        sc.branches.iter().map(|b| b.epochs).collect()
-    };
+    let epochs = schedule(sc).1;
     let bar = if progress {
         ProgressBar::new(runs as u64 * epochs.iter().sum::<u64>())
     } else {

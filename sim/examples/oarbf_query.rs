@@ -1,0 +1,62 @@
+//! In-process OARBF IK query time (issue #5 benchmark): nets of two sizes
+//! trained by the Table 5.3.1 schedule (LLM radius sets the size), then
+//! 10,000 direct IK queries from a home posture, five repeats; p50 and p99
+//! per repeat and their medians. Run by bench/oarbf_query.sh.
+
+use babble::oarbf::Query;
+use babble::Signal;
+use babble_sim::assoc::learn;
+use babble_sim::scenario::Scenario;
+use std::time::Instant;
+
+fn main() {
+    let path = std::env::args()
+        .nth(1)
+        .unwrap_or_else(|| "sim/scenarios/planar10-oarbf.toml".into());
+    let base = Scenario::load(std::path::Path::new(&path)).expect("scenario");
+    println!("OARBF IK query time, in process, direct from q_home (µs; median of 5 repeats of 10,000 queries)");
+    println!(
+        "{:>7} {:>6} {:>8} {:>8} {:>10}",
+        "radius", "units", "p50", "p99", "iters"
+    );
+    for (radius, epochs) in [(0.14, 600u64), (0.07, 1000)] {
+        let mut sc = base.clone();
+        sc.learning.radius = radius;
+        for b in sc.branches.iter_mut() {
+            b.epochs = epochs;
+        }
+        let a = learn(&sc, Signal::Random, 0, &mut |_, _| {});
+        let net = a.net();
+        let cfg = sc.oarbf.as_ref().unwrap();
+        let (n, m) = (net.input_dim(), net.joints());
+        let mut q = Query::new(cfg.query, n + m, net.units());
+        let (mut qo, mut xo) = (vec![0.0; m], vec![0.0; n]);
+        let goals: Vec<&Vec<f64>> = sc.train.iter().chain(&sc.test).collect();
+        let home = &a.branches()[0].q_home;
+        let mut p50s = Vec::new();
+        let mut p99s = Vec::new();
+        let mut iters = 0usize;
+        for _ in 0..5 {
+            let mut lat = Vec::with_capacity(10_000);
+            for k in 0..10_000 {
+                let g = goals[k % goals.len()];
+                let t = Instant::now();
+                let o = q.ik(net, g, home, &mut qo, &mut xo).unwrap();
+                lat.push(t.elapsed().as_nanos() as f64 / 1e3);
+                iters += o.iterations;
+            }
+            lat.sort_by(f64::total_cmp);
+            p50s.push(lat[lat.len() / 2]);
+            p99s.push(lat[lat.len() * 99 / 100]);
+        }
+        p50s.sort_by(f64::total_cmp);
+        p99s.sort_by(f64::total_cmp);
+        println!(
+            "{radius:>7} {:>6} {:>8.2} {:>8.2} {:>10.1}",
+            net.units(),
+            p50s[2],
+            p99s[2],
+            iters as f64 / 50_000.0
+        );
+    }
+}
