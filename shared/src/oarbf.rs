@@ -57,6 +57,9 @@ pub struct QueryOutcome {
     pub residual: f64,
 }
 
+/// Activations below e^−CUTOFF of the largest are exactly zero.
+const CUTOFF: f64 = 30.0;
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Oarbf {
     n: usize,
@@ -188,6 +191,9 @@ impl Oarbf {
 
     /// Eq. 5.1: hᵢ = aᵢ / Σⱼ aⱼ with aᵢ = exp(−βx‖x − cxᵢ‖² − βq‖q − cqᵢ‖²),
     /// computed relative to the largest aᵢ (no underflow far from all units).
+    /// Units below e⁻³⁰ of the largest get hᵢ = 0 exactly (relative error
+    /// ≤ H·e⁻³⁰ ≈ 10⁻¹¹ at 300 units) and are skipped by the output and the
+    /// gradient step.
     fn activations(&self, z: &[f64], h: &mut Vec<f64>) {
         let d = self.n + self.m;
         h.clear();
@@ -209,7 +215,8 @@ impl Oarbf {
         }
         let mut sum = 0.0;
         for v in h.iter_mut() {
-            *v = (*v - best).exp();
+            let r = *v - best;
+            *v = if r < -CUTOFF { 0.0 } else { r.exp() };
             sum += *v;
         }
         for v in h.iter_mut() {
@@ -222,6 +229,9 @@ impl Oarbf {
         let d = self.n + self.m;
         zhat.iter_mut().for_each(|v| *v = 0.0);
         for (col, &hi) in self.out.chunks_exact(d).zip(h) {
+            if hi == 0.0 {
+                continue;
+            }
             for k in 0..d {
                 zhat[k] += hi * col[k];
             }
@@ -284,6 +294,9 @@ impl Oarbf {
         self.output(&h, &mut zhat);
         let g = self.eta * w;
         for (col, &hi) in self.out.chunks_exact_mut(d).zip(&h) {
+            if hi == 0.0 {
+                continue;
+            }
             for k in 0..d {
                 col[k] += g * (z[k] - zhat[k]) * hi;
             }
