@@ -7,17 +7,34 @@ use babble::oarbf::Query;
 use babble::Signal;
 use babble_sim::assoc::learn;
 use babble_sim::scenario::Scenario;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
+
+/// Counts allocations, so the benchmark can say whether queries allocate.
+struct Counting;
+static ALLOCS: AtomicU64 = AtomicU64::new(0);
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+}
+#[global_allocator]
+static GLOBAL: Counting = Counting;
 
 fn main() {
     let path = std::env::args()
         .nth(1)
         .unwrap_or_else(|| "sim/scenarios/planar10-oarbf.toml".into());
     let base = Scenario::load(std::path::Path::new(&path)).expect("scenario");
-    println!("OARBF IK query time, in process, direct from q_home (µs; median of 5 repeats of 10,000 queries)");
+    println!("OARBF IK query time, in process, direct from q_home (µs; median of 5 repeats of 10,000 queries; allocations: total during the 50,000 queries)");
     println!(
-        "{:>7} {:>6} {:>8} {:>8} {:>10}",
-        "radius", "units", "p50", "p99", "iters"
+        "{:>7} {:>6} {:>8} {:>8} {:>10} {:>12}",
+        "radius", "units", "p50", "p99", "iters", "allocations"
     );
     for (radius, epochs) in [(0.14, 600u64), (0.07, 1000)] {
         let mut sc = base.clone();
@@ -36,8 +53,10 @@ fn main() {
         let mut p50s = Vec::new();
         let mut p99s = Vec::new();
         let mut iters = 0usize;
+        let mut allocs = 0u64;
         for _ in 0..5 {
             let mut lat = Vec::with_capacity(10_000);
+            let before = ALLOCS.load(Ordering::Relaxed);
             for k in 0..10_000 {
                 let g = goals[k % goals.len()];
                 let t = Instant::now();
@@ -45,6 +64,7 @@ fn main() {
                 lat.push(t.elapsed().as_nanos() as f64 / 1e3);
                 iters += o.iterations;
             }
+            allocs += ALLOCS.load(Ordering::Relaxed) - before;
             lat.sort_by(f64::total_cmp);
             p50s.push(lat[lat.len() / 2]);
             p99s.push(lat[lat.len() * 99 / 100]);
@@ -52,11 +72,12 @@ fn main() {
         p50s.sort_by(f64::total_cmp);
         p99s.sort_by(f64::total_cmp);
         println!(
-            "{radius:>7} {:>6} {:>8.2} {:>8.2} {:>10.1}",
+            "{radius:>7} {:>6} {:>8.2} {:>8.2} {:>10.1} {:>12}",
             net.units(),
             p50s[2],
             p99s[2],
-            iters as f64 / 50_000.0
+            iters as f64 / 50_000.0,
+            allocs
         );
     }
 }

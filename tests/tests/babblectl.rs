@@ -196,6 +196,25 @@ fn every_verb_against_a_running_daemon() {
         let o = ctl(&prefix, &args);
         assert_eq!(code(&o), 2, "{args:?}: {}", stderr(&o));
     }
+    // status --watch --json: one status document per line until killed.
+    {
+        use std::io::BufRead;
+        let mut w = Proc(
+            Command::new(bin("babblectl", "babblectl"))
+                .args(["--prefix", &prefix, "--json", "status", "--watch"])
+                .stdout(std::process::Stdio::piped())
+                .spawn()
+                .unwrap(),
+        );
+        let mut lines = std::io::BufReader::new(w.0.stdout.take().unwrap()).lines();
+        let a: Value = serde_json::from_str(&lines.next().unwrap().unwrap()).unwrap();
+        let b: Value = serde_json::from_str(&lines.next().unwrap().unwrap()).unwrap();
+        assert!(b["samples"].as_u64() >= a["samples"].as_u64(), "{a} {b}");
+        assert!(
+            w.0.try_wait().unwrap().is_none(),
+            "--watch must keep running"
+        );
+    }
     // Completions.
     let o = ctl(&prefix, &["completions", "bash"]);
     assert!(o.status.success() && String::from_utf8_lossy(&o.stdout).contains("babblectl"));
