@@ -6,6 +6,7 @@
 //! daemon and the experiment runner wire these parts to a robot.
 //! Units: task space in metres, joint space in radians.
 
+pub mod arbf;
 pub mod associative;
 pub mod babbling;
 pub mod extrinsic;

@@ -238,6 +238,37 @@ impl Oarbf {
         }
     }
 
+    /// z = [x, q] normalised to [−1, 1] (for the offline baseline).
+    pub fn normalised(&self, x: &[f64], q: &[f64]) -> Vec<f64> {
+        let mut z = vec![0.0; self.n + self.m];
+        self.normalise(x, q, &mut z);
+        z
+    }
+
+    /// Eq. 5.1 activations for a normalised z (for the offline baseline).
+    pub fn activations_of(&self, z: &[f64], h: &mut Vec<f64>) {
+        self.activations(z, h)
+    }
+
+    /// Replaces all units: normalised centres and output columns, `n + m`
+    /// values per unit (for the offline baseline's batch fit).
+    pub fn set_units(&mut self, centres: &[f64], out: &[f64]) -> Result<(), OarbfError> {
+        let d = self.n + self.m;
+        if centres.is_empty() || centres.len() % d != 0 || out.len() != centres.len() {
+            return Err(OarbfError::Setup(format!(
+                "{} centre and {} output values for units of {d}",
+                centres.len(),
+                out.len()
+            )));
+        }
+        if centres.iter().chain(out).any(|v| !v.is_finite()) {
+            return Err(OarbfError::Setup("non-finite unit parameters".into()));
+        }
+        self.centres = centres.to_vec();
+        self.out = out.to_vec();
+        Ok(())
+    }
+
     /// Parameter sharing (§5.2): a unit centred at the sample an LLM just
     /// inserted a prototype for; its output column copies that of the
     /// nearest unit (in normalised z).

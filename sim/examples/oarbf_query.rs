@@ -42,7 +42,7 @@ fn main() {
         for b in sc.branches.iter_mut() {
             b.epochs = epochs;
         }
-        let a = learn(&sc, Signal::Random, 0, &mut |_, _| {});
+        let a = learn(&sc, Signal::Random, 0, 0, &mut Vec::new(), &mut |_, _| {});
         let net = a.net();
         let cfg = sc.oarbf.as_ref().unwrap();
         let (n, m) = (net.input_dim(), net.joints());

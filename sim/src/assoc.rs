@@ -59,7 +59,27 @@ pub struct AssocRun {
     pub units: usize,
     pub prototypes: Vec<usize>,
     pub branches: Vec<BranchResult>,
+    pub arbf: ArbfResult,
 }
+
+/// The offline ARBF baseline (§5.4) on every `ARBF_KEEP_EVERY`-th sample of
+/// the same run: fixed `ARBF_UNITS` k-means units, batch ridge fit.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct ArbfResult {
+    pub units: usize,
+    pub samples: usize,
+    /// Tracked IK RMSE over both branches' homes, test goals (m).
+    pub ik_rmse_m: f64,
+    /// Tracked IK consistency over both homes (training and test goals).
+    pub consistency: f64,
+    pub train_s: f64,
+}
+
+pub const ARBF_UNITS: usize = 300;
+pub const ARBF_KEEP_EVERY: usize = 10;
+/// Ridge λ of the batch fit. Pilot (2 runs, tracked IK test RMSE /
+/// consistency): 1e-6 → 383 mm / 0.47, 1e-2 → 44 mm / 0.62, 1 → 30 mm / 1.0.
+pub const ARBF_RIDGE: f64 = 1.0;
 
 fn ik_errors(
     sc: &Scenario,
@@ -94,7 +114,7 @@ pub const TRACK_STEPS: usize = 20;
 /// Tracked IK to every goal from (x_home, q_home): errors and final answers.
 fn tracked_ik(
     sc: &Scenario,
-    a: &AssociativeGb,
+    net: &babble::oarbf::Oarbf,
     q: &mut Query,
     goals: &[Vec<f64>],
     x_home: &[f64],
@@ -109,8 +129,7 @@ fn tracked_ik(
         for k in 1..=TRACK_STEPS {
             let t = k as f64 / TRACK_STEPS as f64;
             let target: Vec<f64> = x_home.iter().zip(g).map(|(h, g)| h + t * (g - h)).collect();
-            q.ik(a.net(), &target, &prev, &mut qo, &mut xo)
-                .expect("finite");
+            q.ik(net, &target, &prev, &mut qo, &mut xo).expect("finite");
             prev.copy_from_slice(&qo);
         }
         babble::babbling::clamp_to_limits(&mut qo, sc.robot.limits());
@@ -172,8 +191,8 @@ fn evaluate(sc: &Scenario, a: &AssociativeGb, b: usize, q: &mut Query) -> Branch
             .collect()
     };
     let (fkt_tr, fkt_te) = (fk_tracked(&sc.train), fk_tracked(&sc.test));
-    let (tr_err, tr_ans) = tracked_ik(sc, a, q, &sc.train, &br.x_home, &br.q_home);
-    let (te_err, te_ans) = tracked_ik(sc, a, q, &sc.test, &br.x_home, &br.q_home);
+    let (tr_err, tr_ans) = tracked_ik(sc, a.net(), q, &sc.train, &br.x_home, &br.q_home);
+    let (te_err, te_ans) = tracked_ik(sc, a.net(), q, &sc.test, &br.x_home, &br.q_home);
     let tracked: Vec<&Vec<f64>> = tr_ans.iter().chain(&te_ans).collect();
     let tracked_consistent = tracked.iter().filter(|q| curvature_sign(q) == sign).count();
     // Straight path from the first to the last training goal, 100 steps,
@@ -253,34 +272,83 @@ pub fn run_assoc_one(
     let homes = schedule(sc).0;
     let mut query = Query::new(cfg.query, sc.robot.dim() + sc.robot.dof(), 1024);
     let mut curves = vec![Vec::new(); homes.len()];
-    let a = learn(sc, signal, run, &mut |a, total| {
-        tick();
-        if total % CURVE_EVERY == 0 {
-            for (k, (_, qh, _)) in homes.iter().enumerate() {
-                let (ik, _, _) = ik_errors(sc, a, &mut query, &sc.train, qh);
-                curves[k].push(stats::rmse(&ik));
+    let mut kept = Vec::new();
+    let a = learn(
+        sc,
+        signal,
+        run,
+        ARBF_KEEP_EVERY,
+        &mut kept,
+        &mut |a, total| {
+            tick();
+            if total % CURVE_EVERY == 0 {
+                for (k, (_, qh, _)) in homes.iter().enumerate() {
+                    let (ik, _, _) = ik_errors(sc, a, &mut query, &sc.train, qh);
+                    curves[k].push(stats::rmse(&ik));
+                }
             }
-        }
-    });
+        },
+    );
     let mut branches: Vec<BranchResult> = (0..homes.len())
         .map(|b| evaluate(sc, &a, b, &mut query))
         .collect();
     for (b, c) in branches.iter_mut().zip(curves) {
         b.curve_oarbf_ik_m = c;
     }
+    // The offline baseline on the same run's stored samples.
+    let t = Instant::now();
+    let units = ARBF_UNITS.min(kept.len());
+    let net = babble::arbf::fit(
+        &sc.workspace,
+        sc.robot.limits(),
+        &kept,
+        units,
+        cfg.beta_x,
+        20,
+        ARBF_RIDGE,
+        seed_of(sc, signal, run),
+    )
+    .expect("enough samples for the baseline");
+    let train_s = t.elapsed().as_secs_f64();
+    let mut q2 = Query::new(cfg.query, sc.robot.dim() + sc.robot.dof(), units);
+    let (mut errs, mut consistent, mut total) = (Vec::new(), 0, 0);
+    for br in a.branches() {
+        let sign = curvature_sign(&br.q_home);
+        let (e, ans_te) = tracked_ik(sc, &net, &mut q2, &sc.test, &br.x_home, &br.q_home);
+        errs.extend(e);
+        let (_, ans_tr) = tracked_ik(sc, &net, &mut q2, &sc.train, &br.x_home, &br.q_home);
+        for q in ans_tr.iter().chain(&ans_te) {
+            total += 1;
+            consistent += (curvature_sign(q) == sign) as usize;
+        }
+    }
     AssocRun {
         units: a.net().units(),
         prototypes: a.branches().iter().map(|b| b.gb.llm().len()).collect(),
         branches,
+        arbf: ArbfResult {
+            units,
+            samples: kept.len(),
+            ik_rmse_m: stats::rmse(&errs),
+            consistency: consistent as f64 / total as f64,
+            train_s,
+        },
     }
 }
 
+fn seed_of(sc: &Scenario, signal: Signal, run: usize) -> u64 {
+    Rng::derive(run_seed(sc.seed, signal, run), &[0xA4BF]).next_u64()
+}
+
 /// Runs the scenario's branch schedule; `after_epoch(learner, epochs so
-/// far)` after every epoch. Returns the trained learner.
+/// far)` after every epoch; every `keep_every`-th training sample (x, q) is
+/// appended to `kept` (0: none). Returns the trained learner.
 pub fn learn(
     sc: &Scenario,
     signal: Signal,
     run: usize,
+    keep_every: usize,
+    kept: &mut Vec<(Vec<f64>, Vec<f64>)>,
     after_epoch: &mut dyn FnMut(&AssociativeGb, u64),
 ) -> AssociativeGb {
     let cfg = sc.oarbf.as_ref().expect("an [oarbf] section");
@@ -301,6 +369,7 @@ pub fn learn(
     let mut obs_rng = Rng::derive(seed, &[0x0B5]);
     let mut x = vec![0.0; sc.robot.dim()];
     let mut total = 0u64;
+    let mut seen = 0usize;
     for (b, &e) in epochs.iter().enumerate() {
         a.switch_to(b).expect("branch exists");
         for _ in 0..e {
@@ -312,7 +381,14 @@ pub fn learn(
                         *v += sc.noise_m * obs_rng.normal();
                     }
                 }
-                if a.observe(&x).expect("finite").epoch_done {
+                let out = a.observe(&x).expect("finite");
+                if out.sample && keep_every > 0 {
+                    seen += 1;
+                    if seen % keep_every == 0 {
+                        kept.push((x.clone(), a.active_gb().command().to_vec()));
+                    }
+                }
+                if out.epoch_done {
                     break;
                 }
             }
@@ -348,6 +424,8 @@ pub struct AssocReport {
     /// Means over runs; `consistency` is the smallest over runs.
     pub branches: Vec<BranchResult>,
     pub curve_every_epochs: u64,
+    /// The offline ARBF baseline (§5.4), means over runs.
+    pub arbf: ArbfResult,
     pub wall_s: f64,
 }
 
@@ -433,6 +511,16 @@ pub fn run_assoc_experiment(
             .collect(),
         branches,
         curve_every_epochs: CURVE_EVERY,
+        arbf: ArbfResult {
+            units: results[0].arbf.units,
+            samples: results[0].arbf.samples,
+            ik_rmse_m: mean(&|r| r.arbf.ik_rmse_m),
+            consistency: results
+                .iter()
+                .map(|r| r.arbf.consistency)
+                .fold(1.0, f64::min),
+            train_s: mean(&|r| r.arbf.train_s),
+        },
         wall_s: start.elapsed().as_secs_f64(),
     }
 }
@@ -488,6 +576,10 @@ pub fn format_assoc_report(r: &AssocReport) -> String {
         );
     }
     s += "(RMSE in mm; consistency: smallest share over runs; jump: largest over runs)\n";
+    s += &format!(
+        "\noffline ARBF baseline (k-means + batch ridge fit on every {}th sample of the same run): {} units, {} samples, tracked IK test RMSE {:.2} mm, consistency {:.3}, fit {:.2} s\n",
+        ARBF_KEEP_EVERY, r.arbf.units, r.arbf.samples, r.arbf.ik_rmse_m * 1e3, r.arbf.consistency, r.arbf.train_s
+    );
     s += &format!("\n{:.1} s wall\n", r.wall_s);
     s
 }

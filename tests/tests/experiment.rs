@@ -345,6 +345,13 @@ fn oarbf_branches_share_one_network() {
     );
     let b = r["branches"].as_array().unwrap();
     assert_eq!(b.len(), 2);
+    // The offline ARBF baseline ran on the same run's samples.
+    let arbf = &r["arbf"];
+    assert_eq!(arbf["units"], 300);
+    assert!(arbf["samples"].as_u64().unwrap() >= 300, "{arbf}");
+    assert!(
+        arbf["ik_rmse_m"].as_f64().unwrap().is_finite() && arbf["train_s"].as_f64().unwrap() > 0.0
+    );
     assert_eq!(
         (b[0]["name"].as_str(), b[1]["name"].as_str()),
         (Some("curvature-down"), Some("curvature-up"))
