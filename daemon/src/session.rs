@@ -52,8 +52,6 @@ pub struct Session {
     phase: Phase,
     val_errors: Vec<f64>,
     test_errors: Vec<f64>,
-    /// Validation errors of the latest epoch (novelty statistics).
-    last_val_errors: Vec<f64>,
     pub val_rmse_m: f64,
     pub test_rmse_m: f64,
     /// (epoch, validation RMSE, test RMSE) of every epoch since start (m).
@@ -73,7 +71,6 @@ impl Session {
             phase: Phase::Babble,
             val_errors: Vec::new(),
             test_errors: Vec::new(),
-            last_val_errors: Vec::new(),
             val_rmse_m: f64::NAN,
             test_rmse_m: f64::NAN,
             curve: Vec::new(),
@@ -187,7 +184,6 @@ impl Session {
         } else {
             rmse(&self.test_errors)
         };
-        self.last_val_errors = self.val_errors.clone();
         self.curve
             .push([self.gb.epoch() as f64, self.val_rmse_m, self.test_rmse_m]);
         self.phase = Phase::Babble;

@@ -71,6 +71,16 @@ enum Cmd {
     },
 }
 
+/// Writes a report as pretty JSON to `path`, if one was asked for.
+fn write_json(path: Option<&std::path::Path>, report: &impl serde::Serialize) -> Result<()> {
+    if let Some(path) = path {
+        let text = serde_json::to_string_pretty(report)?;
+        std::fs::write(path, text + "\n").with_context(|| format!("writing {}", path.display()))?;
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
 fn main() -> Result<()> {
     tracing_subscriber::fmt()
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
@@ -142,12 +152,7 @@ fn main() -> Result<()> {
                     !quiet && std::io::stderr().is_terminal(),
                 );
                 print!("{}", babble_sim::assoc::format_assoc_report(&report));
-                if let Some(path) = json {
-                    let text = serde_json::to_string_pretty(&report)?;
-                    std::fs::write(&path, text + "\n")
-                        .with_context(|| format!("writing {}", path.display()))?;
-                    eprintln!("wrote {}", path.display());
-                }
+                write_json(json.as_deref(), &report)?;
                 return Ok(());
             }
             if demo_mode {
@@ -158,12 +163,7 @@ fn main() -> Result<()> {
                     !quiet && std::io::stderr().is_terminal(),
                 );
                 print!("{}", babble_sim::demos::format_demo_report(&report));
-                if let Some(path) = json {
-                    let text = serde_json::to_string_pretty(&report)?;
-                    std::fs::write(&path, text + "\n")
-                        .with_context(|| format!("writing {}", path.display()))?;
-                    eprintln!("wrote {}", path.display());
-                }
+                write_json(json.as_deref(), &report)?;
                 return Ok(());
             }
             let report = run_experiment(
@@ -174,12 +174,7 @@ fn main() -> Result<()> {
                 !quiet && std::io::stderr().is_terminal(),
             );
             print!("{}", format_report(&report));
-            if let Some(path) = json {
-                let text = serde_json::to_string_pretty(&report)?;
-                std::fs::write(&path, text + "\n")
-                    .with_context(|| format!("writing {}", path.display()))?;
-                eprintln!("wrote {}", path.display());
-            }
+            write_json(json.as_deref(), &report)?;
         }
         Cmd::Serve {
             scenario,

@@ -71,7 +71,7 @@ fn unique() -> u64 {
 }
 
 pub mod client {
-    //! A minimal protocol client for tests (babblectl arrives with issue #6).
+    //! A minimal protocol client for the daemon tests (babblectl, client/, is the operator's one).
 
     use babble::protocol::services::{self, ANSWER, CONTROL, DEMO, FK, IK, QUERY, STATUS};
     use babble::protocol::*;
