@@ -75,7 +75,8 @@ impl Conn {
     fn no_daemon(&self) -> Failure {
         Failure::NoDaemon(format!(
             "no babbled answers on prefix '{p}'. Start one, e.g. `babbled --scenario sim/scenarios/planar10.toml --state-dir DIR --sim --prefix {p}`, \
-             or pick its prefix with --prefix. iceoryx2 connects only processes of the same Unix user.",
+             or pick its prefix with --prefix. iceoryx2 connects only processes of the same Unix user \
+             (not even root reaches another user's daemon): for the systemd service run `sudo -u babble babblectl …`.",
             p = self.prefix
         ))
     }

@@ -11,10 +11,25 @@ use std::time::{Duration, Instant};
 /// answers within microseconds, a futex wake-up costs more.
 const SPIN: Duration = Duration::from_micros(30);
 
-pub fn run(d: &mut Daemon, link: &mut RobotLink, mut seq: u64, stop: &AtomicBool) -> Result<()> {
+/// `stall_after`: fault injection for the watchdog test (see
+/// `realtime::stall`).
+pub fn run(
+    d: &mut Daemon,
+    link: &mut RobotLink,
+    mut seq: u64,
+    stop: &AtomicBool,
+    stall_after: Option<Duration>,
+) -> Result<()> {
     let mut last_tick = Instant::now();
+    let stall_at = stall_after.map(|s| last_tick + s);
     d.stats.robot_connected.store(true, Ordering::Relaxed);
     while !stop.load(Ordering::Relaxed) {
+        if stall_at.is_some_and(|t| Instant::now() >= t) {
+            crate::realtime::stall(stop);
+            break;
+        }
+        d.stats.beat_loop();
+        d.stats.beat_learner();
         if d.sess.at_safe_point() {
             d.handle_requests();
         }
@@ -36,6 +51,8 @@ pub fn run(d: &mut Daemon, link: &mut RobotLink, mut seq: u64, stop: &AtomicBool
             if stop.load(Ordering::Relaxed) {
                 return Ok(());
             }
+            d.stats.beat_loop();
+            d.stats.beat_learner();
             if d.stats.robot_connected.swap(false, Ordering::Relaxed) {
                 d.reason =
                     "robot silent: no state for 1 s; holding and re-sending the last command"

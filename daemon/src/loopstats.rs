@@ -17,6 +17,10 @@ pub struct LoopStats {
     pub robot_connected: AtomicBool,
     /// The loop runs with SCHED_FIFO.
     pub realtime_scheduling: AtomicBool,
+    /// Heartbeats for the service watchdog: bumped on every cycle of the
+    /// control loop and of the learner (the same thread in lockstep).
+    pub loop_beat: AtomicU64,
+    pub learner_beat: AtomicU64,
 }
 
 impl LoopStats {
@@ -25,5 +29,11 @@ impl LoopStats {
     }
     pub fn ticks(&self) -> u64 {
         self.ticks.load(Ordering::Relaxed)
+    }
+    pub fn beat_loop(&self) {
+        self.loop_beat.fetch_add(1, Ordering::Relaxed);
+    }
+    pub fn beat_learner(&self) {
+        self.learner_beat.fetch_add(1, Ordering::Relaxed);
     }
 }

@@ -4,6 +4,7 @@
 
 mod alloc_count;
 mod checkpoint;
+mod config;
 mod daemon;
 mod histogram;
 mod lockstep;
@@ -13,6 +14,7 @@ mod realtime;
 mod robot;
 mod session;
 mod status;
+mod watchdog;
 
 use anyhow::{anyhow, bail, Context, Result};
 use arc_swap::ArcSwap;
@@ -20,6 +22,7 @@ use babble::GoalBabbling;
 use babble_sim::experiment::run_seed;
 use babble_sim::scenario::Scenario;
 use clap::Parser;
+use config::{CliSettings, FileConfig, Settings};
 use crossbeam::queue::ArrayQueue;
 use daemon::{Daemon, Wiring};
 use loopstats::LoopStats;
@@ -39,36 +42,43 @@ static ALLOC: alloc_count::Counting = alloc_count::Counting;
 #[command(
     name = "babbled",
     version,
-    about = "babble daemon: online goal-babbling learner driving a robot over iceoryx2"
+    about = "babble daemon: online goal-babbling learner driving a robot over iceoryx2",
+    after_help = "Settings come from the command line, then the --config file, then the defaults; deploy/etc/babble/babbled.toml documents every key."
 )]
 struct Args {
+    /// Configuration file (TOML; see deploy/etc/babble/babbled.toml).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Check the configuration (and the scenario it names) and exit.
+    #[arg(long)]
+    check_config: bool,
     /// Scenario file (robot limits, goals, learning parameters).
     #[arg(long)]
-    scenario: PathBuf,
-    /// Service-name prefix (one babble instance per prefix).
-    #[arg(long, default_value = "babble")]
-    prefix: String,
-    /// Directory for checkpoints (created if missing).
+    scenario: Option<PathBuf>,
+    /// Service-name prefix (one babble instance per prefix) [default: babble].
     #[arg(long)]
-    state_dir: PathBuf,
+    prefix: Option<String>,
+    /// Directory for checkpoints (created if missing) [default under systemd: $STATE_DIRECTORY].
+    #[arg(long)]
+    state_dir: Option<PathBuf>,
     /// Lockstep: one command, one state, as fast as the robot answers.
     #[arg(long)]
     lockstep: bool,
-    /// Control-loop rate in real-time mode (Hz).
-    #[arg(long, default_value_t = 100.0)]
-    rate_hz: f64,
+    /// Control-loop rate in real-time mode (Hz) [default: 100].
+    #[arg(long)]
+    rate_hz: Option<f64>,
     /// Real-time mode: run the control loop with SCHED_FIFO at this priority (1-99).
     #[arg(long)]
     rt_priority: Option<i32>,
     /// Real-time mode: lock all memory (mlockall).
     #[arg(long)]
     mlockall: bool,
-    /// Real-time mode: settled when every joint is within this of the target (rad).
-    #[arg(long, default_value_t = 2e-3)]
-    settle_tol: f64,
-    /// Real-time mode: ...for this long (s).
-    #[arg(long, default_value_t = 0.05)]
-    dwell_s: f64,
+    /// Real-time mode: settled when every joint is within this of the target (rad) [default: 0.002].
+    #[arg(long)]
+    settle_tol: Option<f64>,
+    /// Real-time mode: ...for this long (s) [default: 0.05].
+    #[arg(long)]
+    dwell_s: Option<f64>,
     /// Stop cleanly after this many epochs.
     #[arg(long)]
     max_epochs: Option<u64>,
@@ -78,9 +88,92 @@ struct Args {
     /// On a clean stop, write the final status JSON here.
     #[arg(long)]
     status_out: Option<PathBuf>,
-    /// Seconds to wait for the robot before giving up.
-    #[arg(long, default_value_t = 10.0)]
-    connect_timeout_s: f64,
+    /// Seconds to wait for the robot before giving up [default: 10].
+    #[arg(long)]
+    connect_timeout_s: Option<f64>,
+    /// Testing only: the control loop stops cycling this many seconds after
+    /// it starts (proves that the systemd watchdog trips).
+    #[arg(long, hide = true)]
+    fault_stall_after_s: Option<f64>,
+}
+
+impl Args {
+    fn settings(&self) -> Result<Settings> {
+        let file = match &self.config {
+            Some(p) => FileConfig::load(p)?,
+            None => FileConfig::default(),
+        };
+        let cli = CliSettings {
+            scenario: self.scenario.clone(),
+            prefix: self.prefix.clone(),
+            state_dir: self.state_dir.clone(),
+            lockstep: self.lockstep,
+            rate_hz: self.rate_hz,
+            rt_priority: self.rt_priority,
+            mlockall: self.mlockall,
+            settle_tol: self.settle_tol,
+            dwell_s: self.dwell_s,
+            connect_timeout_s: self.connect_timeout_s,
+            max_epochs: self.max_epochs,
+            sim: self.sim,
+            status_out: self.status_out.clone(),
+        };
+        let s = Settings::resolve(
+            cli,
+            file,
+            std::env::var_os("STATE_DIRECTORY")
+                // systemd may list several, separated by ':'
+                .and_then(|v| {
+                    v.to_str()
+                        .and_then(|v| v.split(':').next())
+                        .map(PathBuf::from)
+                }),
+        );
+        match &self.config {
+            Some(p) => s.with_context(|| format!("configuration {}", p.display())),
+            None => s,
+        }
+    }
+
+    fn stall_after(&self) -> Result<Option<Duration>> {
+        self.fault_stall_after_s
+            .map(|s| {
+                Duration::try_from_secs_f64(s)
+                    .map_err(|_| anyhow!("--fault-stall-after-s {s}: must be >= 0 seconds"))
+            })
+            .transpose()
+    }
+}
+
+/// `--check-config`: everything a start would check before touching IPC.
+fn check_config(s: &Settings) -> Result<()> {
+    let sc = Scenario::load(&s.scenario)?;
+    if s.state_dir.exists() && !s.state_dir.is_dir() {
+        bail!(
+            "state_dir {}: exists and is not a directory",
+            s.state_dir.display()
+        );
+    }
+    println!(
+        "configuration OK: scenario {} ({}, {} joints, {} training goals), prefix '{}', {}, state in {}",
+        s.scenario.display(),
+        sc.name,
+        sc.robot.dof(),
+        sc.train.len(),
+        s.prefix,
+        if s.lockstep {
+            "lockstep".to_string()
+        } else {
+            format!(
+                "real-time loop at {} Hz{}",
+                s.rate_hz,
+                s.rt_priority
+                    .map_or(String::new(), |p| format!(" (SCHED_FIFO {p})"))
+            )
+        },
+        s.state_dir.display()
+    );
+    Ok(())
 }
 
 struct SimChild(Child);
@@ -101,7 +194,7 @@ impl Drop for SimChild {
     }
 }
 
-fn spawn_sim(args: &Args) -> Result<SimChild> {
+fn spawn_sim(args: &Settings) -> Result<SimChild> {
     let exe = std::env::current_exe()?;
     let local = exe.with_file_name("babble-sim");
     let program = if local.exists() {
@@ -116,6 +209,10 @@ fn spawn_sim(args: &Args) -> Result<SimChild> {
     if args.lockstep {
         cmd.arg("--lockstep");
     }
+    // The child is not the service systemd watches.
+    cmd.env_remove("NOTIFY_SOCKET")
+        .env_remove("WATCHDOG_USEC")
+        .env_remove("WATCHDOG_PID");
     let child = cmd.spawn().with_context(|| {
         format!(
             "starting {} (build it with `cargo build -p babble-sim`)",
@@ -134,7 +231,15 @@ fn main() {
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
         )
         .init();
-    if let Err(e) = run(Args::parse()) {
+    let args = Args::parse();
+    let r = args.settings().and_then(|s| {
+        if args.check_config {
+            check_config(&s)
+        } else {
+            run(s, args.stall_after()?)
+        }
+    });
+    if let Err(e) = r {
         eprintln!("babbled: {e:#}");
         std::process::exit(1);
     }
@@ -161,11 +266,9 @@ fn new_learner(sc: &Scenario, saved: Option<GoalBabbling>, x_home: &[f64]) -> Re
     })
 }
 
-fn run(args: Args) -> Result<()> {
+fn run(args: Settings, stall_after: Option<Duration>) -> Result<()> {
     let sc = Scenario::load(&args.scenario)?;
-    if !args.lockstep && !(args.rate_hz > 0.0 && args.rate_hz <= 10_000.0) {
-        bail!("--rate-hz {}: must lie in (0, 10000]", args.rate_hz);
-    }
+    let mut watchdog = watchdog::Watchdog::from_env()?;
     std::fs::create_dir_all(&args.state_dir)
         .with_context(|| format!("creating state directory {}", args.state_dir.display()))?;
     let stop = Arc::new(AtomicBool::new(false));
@@ -256,7 +359,8 @@ fn run(args: Args) -> Result<()> {
         )?;
         tracing::info!("robot connected on prefix '{}' (lockstep)", args.prefix);
         let (mut d, q) = start_daemon(saved, chans, st.q.as_slice(), st.x.as_slice())?;
-        let r = lockstep::run(&mut d, &mut link, 1, &stop);
+        watchdog.ready(&ready_status(&d, &args.prefix), stats.clone(), stop.clone());
+        let r = lockstep::run(&mut d, &mut link, 1, &stop, stall_after);
         (d, q, r.map(|_| None))
     } else {
         let sh = Arc::new(Shared {
@@ -277,6 +381,7 @@ fn run(args: Args) -> Result<()> {
             dwell_s: args.dwell_s,
             settle_timeout_s: 2.0,
             silence_s: 0.5,
+            stall_after,
         };
         let outbox = {
             let (prefix, sh) = (args.prefix.clone(), sh.clone());
@@ -320,10 +425,12 @@ fn run(args: Args) -> Result<()> {
             args.rate_hz
         );
         let (mut d, q) = start_daemon(saved, chans, first.q.as_slice(), first.x.as_slice())?;
+        watchdog.ready(&ready_status(&d, &args.prefix), stats.clone(), stop.clone());
         let r = realtime::learn(&mut d, &sh);
         (d, q, r.map(|_| Some((rt, outbox))))
     };
     stop.store(true, Ordering::Relaxed);
+    watchdog.stopping();
     let rt_thread = match rt {
         Ok(t) => t,
         Err(e) => {
@@ -367,4 +474,13 @@ fn run(args: Args) -> Result<()> {
     }
     tracing::info!("stopped cleanly");
     Ok(())
+}
+
+/// `STATUS=` text for `systemctl status` once ready.
+fn ready_status(d: &Daemon, prefix: &str) -> String {
+    format!(
+        "learning: epoch {}, {} samples, prefix '{prefix}'",
+        d.sess.gb.epoch(),
+        d.sess.gb.samples(),
+    )
 }

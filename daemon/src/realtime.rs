@@ -46,6 +46,9 @@ pub struct RtConfig {
     pub settle_timeout_s: f64,
     /// No state for this long: the robot is lost; hold (s).
     pub silence_s: f64,
+    /// Fault injection for the watchdog test: the loop stops cycling (no
+    /// ticks, no commands) this long after it starts.
+    pub stall_after: Option<Duration>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -193,9 +196,15 @@ pub fn control_loop(
     let mut next = prev + period_ns;
     let mut allocs_at_warmup = 0u64;
     let mut ticks = 0u64;
+    let stall_at = cfg.stall_after.map(|d| prev + d.as_nanos() as u64);
     while !sh.stop.load(Ordering::Relaxed) {
         sleep_until(next);
         let now = now_ns();
+        if stall_at.is_some_and(|t| now >= t) {
+            stall(&sh.stop);
+            break;
+        }
+        sh.stats.beat_loop();
         sh.stats.lateness.record(now.saturating_sub(next));
         sh.stats.period.record(now - prev);
         prev = now;
@@ -305,6 +314,15 @@ pub fn control_loop(
     Ok(())
 }
 
+/// Fault injection (`--fault-stall-after-s`): stop cycling until asked to
+/// stop, as a loop stuck in a driver call would.
+pub fn stall(stop: &AtomicBool) {
+    tracing::warn!("fault injection: the control loop stalls now (--fault-stall-after-s)");
+    while !stop.load(Ordering::Relaxed) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
 /// The learner side of real-time mode (runs on the daemon's main thread).
 pub fn learn(d: &mut Daemon, sh: &Shared) -> Result<()> {
     let mut outstanding = false;
@@ -313,6 +331,7 @@ pub fn learn(d: &mut Daemon, sh: &Shared) -> Result<()> {
     let mut last_overrun_check = std::time::Instant::now();
     while !sh.stop.load(Ordering::Relaxed) {
         std::thread::park_timeout(Duration::from_millis(20));
+        sh.stats.beat_learner();
         // Before publishing: a hold status must carry its reason.
         let connected = sh.stats.robot_connected.load(Ordering::Relaxed);
         if !connected && d.reason.is_empty() {

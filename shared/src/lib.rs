@@ -22,6 +22,8 @@ pub mod persist;
 #[cfg(feature = "ipc")]
 pub mod protocol;
 pub mod rng;
+#[cfg(feature = "ipc")]
+pub mod sd_notify;
 pub mod selection;
 pub mod stats;
 pub mod strategy;

@@ -52,11 +52,15 @@ enum Cmd {
     },
     /// Serve the scenario's arm over iceoryx2 as the robot side for babbled.
     Serve {
+        #[arg(long, required_unless_present = "config")]
+        scenario: Option<PathBuf>,
+        /// Take `scenario`, `prefix` and `mode` from babbled's configuration
+        /// file (so the robot side always matches the daemon); flags override.
         #[arg(long)]
-        scenario: PathBuf,
-        /// Service-name prefix (one babble instance per prefix).
-        #[arg(long, default_value = "babble")]
-        prefix: String,
+        config: Option<PathBuf>,
+        /// Service-name prefix (one babble instance per prefix) [default: babble].
+        #[arg(long)]
+        prefix: Option<String>,
         /// Execute each command at once and answer it with exactly one state.
         #[arg(long)]
         lockstep: bool,
@@ -69,6 +73,46 @@ enum Cmd {
         #[arg(long)]
         scenario: PathBuf,
     },
+}
+
+/// The keys of babbled's configuration file that the robot side must
+/// agree on. The daemon's `--check-config` validates the whole file; the sim
+/// reads only these and ignores the daemon's other keys.
+#[derive(Default)]
+struct DaemonConfig {
+    scenario: Option<PathBuf>,
+    prefix: Option<String>,
+    lockstep: bool,
+}
+
+impl DaemonConfig {
+    fn load(path: &std::path::Path) -> Result<DaemonConfig> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("reading configuration {}", path.display()))?;
+        let t: toml::Table =
+            toml::from_str(&text).with_context(|| format!("{}: not valid TOML", path.display()))?;
+        let string = |k: &str| -> Result<Option<String>> {
+            match t.get(k) {
+                None => Ok(None),
+                Some(toml::Value::String(s)) => Ok(Some(s.clone())),
+                Some(v) => bail!("{}: `{k}` must be a string, not {v}", path.display()),
+            }
+        };
+        let base = path.parent().unwrap_or(std::path::Path::new("."));
+        let lockstep = match string("mode")?.as_deref() {
+            None | Some("realtime") => false,
+            Some("lockstep") => true,
+            Some(m) => bail!(
+                "{}: mode {m:?}: expected \"realtime\" or \"lockstep\"",
+                path.display()
+            ),
+        };
+        Ok(DaemonConfig {
+            scenario: string("scenario")?.map(|s| base.join(s)),
+            prefix: string("prefix")?,
+            lockstep,
+        })
+    }
 }
 
 /// Writes a report as pretty JSON to `path`, if one was asked for.
@@ -178,10 +222,22 @@ fn main() -> Result<()> {
         }
         Cmd::Serve {
             scenario,
+            config,
             prefix,
             lockstep,
             noise_m,
         } => {
+            let shared = match &config {
+                Some(p) => DaemonConfig::load(p)?,
+                None => DaemonConfig::default(),
+            };
+            let scenario = scenario.or(shared.scenario).ok_or_else(|| {
+                anyhow::anyhow!(
+                    "no scenario: pass --scenario or set `scenario` in the --config file"
+                )
+            })?;
+            let prefix = prefix.or(shared.prefix).unwrap_or_else(|| "babble".into());
+            let lockstep = lockstep || shared.lockstep;
             let sc = Scenario::load(&scenario)?;
             if let Some(n) = noise_m {
                 if !(n >= 0.0 && n.is_finite()) {
@@ -197,6 +253,7 @@ fn main() -> Result<()> {
                 lockstep,
                 noise_m,
                 seed: sc.seed,
+                notifier: babble::sd_notify::Notifier::from_env().context("$NOTIFY_SOCKET")?,
             };
             babble_sim::serve::serve(&sc, &opt, &stop)?;
         }

@@ -11,11 +11,10 @@ use thiserror::Error;
 
 #[derive(Debug, Error)]
 pub enum ScenarioError {
-    #[error("cannot read scenario {path}: {source}")]
-    Read {
-        path: String,
-        source: std::io::Error,
-    },
+    /// (The I/O error is part of the message, not a separate `source`, so
+    /// an error chain does not print it twice.)
+    #[error("cannot read scenario {path}: {err}")]
+    Read { path: String, err: std::io::Error },
     #[error("scenario {path} is not valid TOML for a babble scenario: {message}")]
     Parse { path: String, message: String },
     #[error("scenario {path} has invalid values:\n  - {}", .problems.join("\n  - "))]
@@ -182,9 +181,9 @@ const REACH_TOL: f64 = 1e-4;
 impl Scenario {
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+        let text = std::fs::read_to_string(path).map_err(|err| ScenarioError::Read {
             path: p.clone(),
-            source,
+            err,
         })?;
         Scenario::parse(&text, &p)
     }

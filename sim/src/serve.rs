@@ -30,6 +30,9 @@ pub struct ServeOptions {
     /// Observation noise std (m); `None` = the scenario's.
     pub noise_m: Option<f64>,
     pub seed: u64,
+    /// systemd's notification socket (`Type=notify`): `READY=1` once the
+    /// services are up, `STOPPING=1` on the way out.
+    pub notifier: Option<babble::sd_notify::Notifier>,
 }
 
 pub fn monotonic_ns() -> u64 {
@@ -107,6 +110,17 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
         Ok(())
     };
     tracing::info!(prefix = %opt.prefix, lockstep = opt.lockstep, noise_m = noise, "babble-sim serving {}", sc.name);
+    let tell = |msg: &str| {
+        if let Some(n) = &opt.notifier {
+            if let Err(e) = n.notify(msg) {
+                tracing::warn!("sd_notify {msg:?}: {e}");
+            }
+        }
+    };
+    tell(&format!(
+        "READY=1\nSTATUS=serving {} on prefix '{}'",
+        sc.name, opt.prefix
+    ));
     while !stop.load(Ordering::Relaxed) {
         if let Some(d) = &demos {
             d.poll()?;
@@ -186,6 +200,7 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
         }
     }
     tracing::info!("babble-sim stopping");
+    tell("STOPPING=1");
     Ok(())
 }
 
