@@ -42,6 +42,7 @@ pub struct FileConfig {
     pub max_epochs: Option<u64>,
     pub spawn_sim: Option<bool>,
     pub status_out: Option<PathBuf>,
+    pub log_fsync_every: Option<u32>,
 }
 
 impl FileConfig {
@@ -83,6 +84,7 @@ pub struct CliSettings {
     pub max_epochs: Option<u64>,
     pub sim: bool,
     pub status_out: Option<PathBuf>,
+    pub log_fsync_every: Option<u32>,
 }
 
 /// Resolved, checked settings.
@@ -103,6 +105,8 @@ pub struct Settings {
     pub max_epochs: Option<u64>,
     pub sim: bool,
     pub status_out: Option<PathBuf>,
+    /// fsync the sample log after this many records.
+    pub log_fsync_every: u32,
 }
 
 impl Settings {
@@ -146,6 +150,7 @@ impl Settings {
             max_epochs: cli.max_epochs.or(file.max_epochs),
             sim: cli.sim || file.spawn_sim.unwrap_or(false),
             status_out: cli.status_out.or(file.status_out),
+            log_fsync_every: cli.log_fsync_every.or(file.log_fsync_every).unwrap_or(1),
         };
         s.check()?;
         Ok(s)
@@ -184,6 +189,12 @@ impl Settings {
             bail!(
                 "connect_timeout_s {}: must lie in (0, 86400] seconds",
                 self.connect_timeout_s
+            );
+        }
+        if !(1..=100_000).contains(&self.log_fsync_every) {
+            bail!(
+                "log_fsync_every {}: must lie in 1..=100000 records",
+                self.log_fsync_every
             );
         }
         if self.max_epochs == Some(0) {
@@ -241,6 +252,7 @@ mod tests {
             "dwell_s = -1.0",
             "connect_timeout_s = inf",
             "max_epochs = 0",
+            "log_fsync_every = 0",
             "prefix = \"\"",
             "prefix = \"a/b\"",
         ] {

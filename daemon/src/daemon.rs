@@ -2,7 +2,8 @@
 //! thread, status publishing, model snapshots and checkpoints. Owned by one
 //! thread (the lockstep loop, or the learner thread in real-time mode).
 
-use crate::checkpoint;
+use crate::checkpoint::Store;
+use crate::journal::Record;
 use crate::loopstats::LoopStats;
 use crate::queries::{control_answer, demo_verdict, Model, SharedModel, ToLoop};
 use crate::session::{DemoTry, Event, Session};
@@ -18,20 +19,22 @@ use crossbeam::channel::{Receiver, Sender};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
-use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-/// Period of automatic checkpoints (fsync costs milliseconds); also on
-/// `save` and at a clean stop. Issue #7 adds the sample log.
+/// Period of automatic snapshots (each sample is in the log anyway; a
+/// snapshot bounds the replay at start-up); also on `save` and at a clean
+/// stop.
 const CHECKPOINT_EVERY: Duration = Duration::from_secs(5);
 const STATUS_EVERY: Duration = Duration::from_millis(250);
 const SNAPSHOT_EVERY: Duration = Duration::from_millis(5);
 
 pub struct Daemon {
     pub sess: Session,
-    pub state_dir: PathBuf,
+    /// Snapshots and the sample log (write-ahead: every record is logged
+    /// before the session applies it).
+    store: Store,
     pub max_epochs: Option<u64>,
     pub paused: bool,
     pub reason: String,
@@ -56,7 +59,6 @@ pub struct Daemon {
 
 pub struct Wiring {
     pub prefix: String,
-    pub state_dir: PathBuf,
     pub max_epochs: Option<u64>,
     pub joint_limits: Vec<[f64; 2]>,
     pub model: SharedModel,
@@ -67,7 +69,13 @@ pub struct Wiring {
 }
 
 impl Daemon {
-    pub fn new(sess: Session, w: Wiring, q_now: Vec<f64>, x_now: Vec<f64>) -> Result<Self> {
+    pub fn new(
+        sess: Session,
+        store: Store,
+        w: Wiring,
+        q_now: Vec<f64>,
+        x_now: Vec<f64>,
+    ) -> Result<Self> {
         let node = services::node::<ipc::Service>("babbled-status").map_err(|e| anyhow!(e))?;
         let status_pub =
             services::pubsub::<_, Status>(&node, &w.prefix, STATUS, services::STATUS_BUFFER)
@@ -83,7 +91,7 @@ impl Daemon {
         let now = Instant::now();
         Ok(Daemon {
             sess,
-            state_dir: w.state_dir,
+            store,
             max_epochs: w.max_epochs,
             paused: false,
             reason: String::new(),
@@ -176,25 +184,56 @@ impl Daemon {
         }
     }
 
-    /// Requests from the query thread; call at safe points only.
-    pub fn handle_requests(&mut self) {
+    /// Requests from the query thread; call at safe points only. An error
+    /// means the sample log cannot be written: the daemon must stop.
+    pub fn handle_requests(&mut self) -> Result<()> {
         while let Ok(msg) = self.from_queries.try_recv() {
             match msg {
-                ToLoop::Demo { id, goal } => self.sess.demo(DemoTry { id, goal }),
+                ToLoop::Demo { id, goal } => {
+                    self.store.log(&Record::Demo {
+                        id,
+                        goal: goal.clone(),
+                    })?;
+                    self.sess.demo(DemoTry { id, goal })
+                }
                 ToLoop::DemoRefused { reason } => {
                     tracing::warn!("{reason}");
                     self.last_demo = reason;
                 }
                 ToLoop::Control(c, reply) => {
-                    let a = self.control(c);
+                    let a = self.control(c)?;
                     let _ = reply.send(a);
                 }
             }
         }
+        Ok(())
     }
 
-    fn control(&mut self, c: Control) -> babble::protocol::ControlAnswer {
-        match c {
+    /// A new snapshot generation if the session is at a point where the
+    /// learner is its whole state; otherwise the log alone (synced) keeps
+    /// everything. Returns whether a snapshot was written.
+    pub fn checkpoint(&mut self) -> Result<bool> {
+        self.last_checkpoint = Instant::now();
+        if self.sess.can_snapshot() {
+            self.store.snapshot(&self.sess.gb)?;
+            Ok(true)
+        } else {
+            self.store.sync()?;
+            Ok(false)
+        }
+    }
+
+    fn control(&mut self, c: Control) -> Result<babble::protocol::ControlAnswer> {
+        // Goal edits are logged before they are applied (a refused one is
+        // refused again on replay).
+        match &c {
+            Control::AddGoal(x) => self.store.log(&Record::AddGoal {
+                x: x.as_slice().to_vec(),
+            })?,
+            Control::RemoveGoal(i) => self.store.log(&Record::RemoveGoal { index: *i })?,
+            _ => {}
+        }
+        Ok(match c {
             Control::Pause => {
                 self.paused = true;
                 tracing::info!("paused by a client");
@@ -205,10 +244,18 @@ impl Daemon {
                 tracing::info!("resumed by a client");
                 control_answer(answer::OK, "resumed", &[])
             }
-            Control::Save => match checkpoint::save(&self.state_dir, &self.sess.gb) {
-                Ok(()) => control_answer(
+            Control::Save => match self.checkpoint() {
+                Ok(true) => control_answer(
                     answer::OK,
-                    &format!("saved {}", checkpoint::path(&self.state_dir).display()),
+                    &format!("saved {}", self.store.path().display()),
+                    &[],
+                ),
+                Ok(false) => control_answer(
+                    answer::OK,
+                    &format!(
+                        "sample log synced (a demonstration is under way, so the snapshot {} follows at the next epoch end)",
+                        self.store.path().display()
+                    ),
                     &[],
                 ),
                 Err(e) => control_answer(answer::REJECTED, &format!("save failed: {e:#}"), &[]),
@@ -282,12 +329,16 @@ impl Daemon {
                 }
                 control_answer(answer::OK, &format!("{} goals", goals.len()), &flat)
             }
-        }
+        })
     }
 
     /// Feeds one observation to the learner; returns true when the daemon
     /// should stop (--max-epochs reached).
     pub fn observe(&mut self, x: &[f64]) -> Result<bool> {
+        self.store.log(&Record::Observe {
+            q: self.sess.last_command().to_vec(),
+            x: x.to_vec(),
+        })?;
         match self
             .sess
             .observe(x)
@@ -311,10 +362,14 @@ impl Daemon {
                 );
                 self.publish_status(self.mode());
                 if self.last_checkpoint.elapsed() >= CHECKPOINT_EVERY {
-                    if let Err(e) = checkpoint::save(&self.state_dir, &self.sess.gb) {
-                        tracing::error!("checkpoint failed: {e:#}");
+                    // A failed snapshot loses nothing (the log has it all);
+                    // a log that cannot be written stops the daemon.
+                    if let Err(e) = self.checkpoint() {
+                        tracing::error!(
+                            "snapshot failed (the sample log still holds everything): {e:#}"
+                        );
+                        self.store.sync()?;
                     }
-                    self.last_checkpoint = Instant::now();
                 }
                 if self.max_epochs.is_some_and(|m| epoch >= m) {
                     tracing::info!("reached --max-epochs {epoch}; stopping");
@@ -384,9 +439,7 @@ impl Daemon {
     /// Final status and checkpoint on a clean stop.
     pub fn finish(&mut self) -> Result<Status> {
         let s = self.publish_status(run_mode::STOPPED);
-        if self.sess.at_safe_point() {
-            checkpoint::save(&self.state_dir, &self.sess.gb)?;
-        }
+        self.checkpoint()?;
         Ok(s)
     }
 }

@@ -31,7 +31,7 @@ pub fn run(
         d.stats.beat_loop();
         d.stats.beat_learner();
         if d.sess.at_safe_point() {
-            d.handle_requests();
+            d.handle_requests()?;
         }
         d.tick();
         if d.paused {

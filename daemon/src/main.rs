@@ -7,10 +7,12 @@ mod checkpoint;
 mod config;
 mod daemon;
 mod histogram;
+mod journal;
 mod lockstep;
 mod loopstats;
 mod queries;
 mod realtime;
+mod replay;
 mod robot;
 mod session;
 mod status;
@@ -21,6 +23,7 @@ use arc_swap::ArcSwap;
 use babble::GoalBabbling;
 use babble_sim::experiment::run_seed;
 use babble_sim::scenario::Scenario;
+use checkpoint::Store;
 use clap::Parser;
 use config::{CliSettings, FileConfig, Settings};
 use crossbeam::queue::ArrayQueue;
@@ -88,6 +91,9 @@ struct Args {
     /// On a clean stop, write the final status JSON here.
     #[arg(long)]
     status_out: Option<PathBuf>,
+    /// fsync the sample log after this many records [default: 1, every sample].
+    #[arg(long)]
+    log_fsync_every: Option<u32>,
     /// Seconds to wait for the robot before giving up [default: 10].
     #[arg(long)]
     connect_timeout_s: Option<f64>,
@@ -117,6 +123,7 @@ impl Args {
             max_epochs: self.max_epochs,
             sim: self.sim,
             status_out: self.status_out.clone(),
+            log_fsync_every: self.log_fsync_every,
         };
         let s = Settings::resolve(
             cli,
@@ -245,25 +252,62 @@ fn main() {
     }
 }
 
-fn new_learner(sc: &Scenario, saved: Option<GoalBabbling>, x_home: &[f64]) -> Result<GoalBabbling> {
-    Ok(match saved {
-        Some(gb) => gb,
-        None => {
-            let seed = run_seed(sc.seed, sc.learning.signal, 0);
-            let (gb, added) = GoalBabbling::new(
-                sc.learning.clone(),
-                sc.robot.limits().to_vec(),
-                &sc.home,
-                x_home,
-                sc.train.clone(),
-                seed,
-            )?;
-            if added {
-                tracing::info!("x_home {x_home:?} added as a training goal");
-            }
-            gb
-        }
-    })
+/// A fresh learner (x_home: observed at the start posture, m).
+fn new_learner(sc: &Scenario, x_home: &[f64]) -> Result<GoalBabbling> {
+    let seed = run_seed(sc.seed, sc.learning.signal, 0);
+    let (gb, added) = GoalBabbling::new(
+        sc.learning.clone(),
+        sc.robot.limits().to_vec(),
+        &sc.home,
+        x_home,
+        sc.train.clone(),
+        seed,
+    )?;
+    if added {
+        tracing::info!("x_home {x_home:?} added as a training goal");
+    }
+    Ok(gb)
+}
+
+/// The session as it was: the newest loadable snapshot plus the log after
+/// it, replayed. `None`: an empty state directory.
+fn recover_state(s: &Settings, sc: &Scenario) -> Result<Option<(Session, Store)>> {
+    let Some(r) = checkpoint::recover(&s.state_dir)? else {
+        tracing::info!(
+            "{}: no saved state; starting a new learner",
+            s.state_dir.display()
+        );
+        return Ok(None);
+    };
+    let mut sess = Session::new(r.gb, sc.test.clone());
+    let (epoch0, samples0) = (sess.gb.epoch(), sess.gb.samples());
+    let log = checkpoint::log_path(&s.state_dir, r.gen);
+    if r.dropped_bytes > 0 {
+        tracing::warn!(
+            "{}: dropped a partial or damaged tail of {} bytes (a crash mid-write); kept {} records",
+            log.display(),
+            r.dropped_bytes,
+            r.records.len()
+        );
+    }
+    let rep = replay::replay(&mut sess, &r.records)?;
+    tracing::info!(
+        epoch = sess.gb.epoch(),
+        samples = sess.gb.samples(),
+        "resumed from {} (epoch {epoch0}, sample {samples0}) + {} logged records ({} observations, {} demonstrations, {} goal edits) up to {}",
+        r.snapshot.display(),
+        rep.records,
+        rep.observations,
+        rep.demos,
+        rep.goal_edits,
+        log.display()
+    );
+    let mut store = Store::resume(&s.state_dir, r.gen, r.log_valid_len, s.log_fsync_every)?;
+    // Bound the next start-up's replay.
+    if rep.records > 0 && sess.can_snapshot() {
+        store.snapshot(&sess.gb)?;
+    }
+    Ok(Some((sess, store)))
 }
 
 fn run(args: Settings, stall_after: Option<Duration>) -> Result<()> {
@@ -280,23 +324,14 @@ fn run(args: Settings, stall_after: Option<Duration>) -> Result<()> {
     } else {
         None
     };
-    let saved = checkpoint::load(&args.state_dir)?;
-    if let Some(gb) = &saved {
-        tracing::info!(
-            epoch = gb.epoch(),
-            samples = gb.samples(),
-            "resuming from {}",
-            checkpoint::path(&args.state_dir).display()
-        );
-    }
+    let saved = recover_state(&args, &sc)?;
     let start_q = saved
         .as_ref()
-        .map_or(sc.home.clone(), |gb| gb.command().to_vec());
+        .map_or(sc.home.clone(), |(sess, _)| sess.gb.command().to_vec());
     let stats = Arc::new(LoopStats::default());
     let (chans, from_queries, verdicts) = queries::channels();
     let wiring = |model| Wiring {
         prefix: args.prefix.clone(),
-        state_dir: args.state_dir.clone(),
         max_epochs: args.max_epochs,
         joint_limits: sc.robot.limits().to_vec(),
         model,
@@ -330,23 +365,26 @@ fn run(args: Settings, stall_after: Option<Duration>) -> Result<()> {
 
     // Once the arm is at its start posture: the learner (x_home observed
     // there), the model snapshot, the query thread and the daemon state.
-    let start_daemon = |saved,
+    let start_daemon = |saved: Option<(Session, Store)>,
                         chans,
                         q: &[f64],
                         x: &[f64]|
      -> Result<(Daemon, std::thread::JoinHandle<Result<()>>)> {
-        let gb = new_learner(&sc, saved, x)?;
+        let (sess, store) = match saved {
+            Some(s) => s,
+            None => {
+                let gb = new_learner(&sc, x)?;
+                let store = Store::create(&args.state_dir, &gb, args.log_fsync_every)?;
+                (Session::new(gb, sc.test.clone()), store)
+            }
+        };
+        let gb = &sess.gb;
         let model = Arc::new(ArcSwap::from_pointee(Model {
             llm: gb.llm().clone(),
             joint_limits: sc.robot.limits().to_vec(),
         }));
         let handle = start_queries(model.clone(), chans)?;
-        let d = Daemon::new(
-            Session::new(gb, sc.test.clone()),
-            wiring(model),
-            q.to_vec(),
-            x.to_vec(),
-        )?;
+        let d = Daemon::new(sess, store, wiring(model), q.to_vec(), x.to_vec())?;
         Ok((d, handle))
     };
     let (mut d, qthread, rt) = if args.lockstep {

@@ -370,7 +370,7 @@ pub fn learn(d: &mut Daemon, sh: &Shared) -> Result<()> {
             }
         }
         if !outstanding {
-            d.handle_requests();
+            d.handle_requests()?;
             if !d.paused {
                 let (q, m) = d.sess.next_command();
                 sh.to_loop

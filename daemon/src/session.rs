@@ -92,6 +92,18 @@ impl Session {
         self.phase == Phase::Babble
     }
 
+    /// Whether the learner alone is the whole session state, so that a
+    /// snapshot of it plus the log after it reproduce the session: a safe
+    /// point with no demonstration queued or under way.
+    pub fn can_snapshot(&self) -> bool {
+        self.at_safe_point() && self.demos.is_empty() && self.current_demo.is_none()
+    }
+
+    /// The last command handed out by `next_command` (rad).
+    pub fn last_command(&self) -> &[f64] {
+        &self.command
+    }
+
     /// The next command (radians) and what it is for (`protocol::mode`).
     pub fn next_command(&mut self) -> (&[f64], u32) {
         if self.phase == Phase::Babble && !self.gb.pending_is_evaluation() {

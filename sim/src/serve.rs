@@ -85,6 +85,8 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
     let mut x = vec![0.0; sc.robot.dim()];
     let mut last = Instant::now();
     let mut refused = 0u64;
+    // Commands received, by mode (sample, exploit, trajectory, other).
+    let mut received = [0u64; 4];
     let mut last_published = Instant::now();
     // One state: measured joints and the observed (noisy) end-effector position.
     let mut publish = |seq: u64, q: &[f64]| -> Result<()> {
@@ -143,6 +145,7 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
         {
             let cmd = *sample;
             drop(sample);
+            received[(cmd.mode as usize).min(3)] += 1;
             // Where the command asks the arm to go; None: refused, hold.
             let target = match validate(&cmd, &limits) {
                 Ok(Valid::Command { q: target, .. }) => Some(target),
@@ -199,7 +202,15 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
             last_published = Instant::now();
         }
     }
-    tracing::info!("babble-sim stopping");
+    tracing::info!(
+        samples = received[0],
+        exploit = received[1],
+        trajectory = received[2],
+        other = received[3],
+        refused,
+        "babble-sim stopping: {} commands received",
+        received.iter().sum::<u64>()
+    );
     tell("STOPPING=1");
     Ok(())
 }

@@ -144,7 +144,7 @@ fn every_verb_against_a_running_daemon() {
     assert_eq!(json(&prefix, &["pause"])["status"], "ok");
     assert_eq!(json(&prefix, &["resume"])["status"], "ok");
     let s = json(&prefix, &["save"]);
-    assert!(s["reason"].as_str().unwrap().contains("learner.bin"));
+    assert!(s["reason"].as_str().unwrap().contains("learner."));
     let o = ctl(
         &prefix,
         &["home", "set", &vec!["0.2"; 10].join(","), "--name", "b"],

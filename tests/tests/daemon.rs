@@ -226,8 +226,11 @@ fn queries_demos_and_control_against_a_running_daemon() {
     })
     .expect("did not resume");
     let a = c.control(op::SAVE, &[]).unwrap();
-    assert_eq!(a.status, answer::OK, "{}", a.reason.as_string());
-    assert!(state.join("learner.bin").exists());
+    let reason = a.reason.as_string();
+    assert_eq!(a.status, answer::OK, "{reason}");
+    let saved = reason.strip_prefix("saved ").expect(&reason);
+    assert!(std::path::Path::new(saved).starts_with(&state), "{reason}");
+    assert!(std::path::Path::new(saved).exists(), "{reason}");
 
     // SIGTERM: a clean stop with the final status written.
     let code = d.terminate();
@@ -273,7 +276,7 @@ fn a_corrupt_checkpoint_is_refused_by_name() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains("learner.bin does not load") && err.contains("move it aside"),
+        err.contains("learner.bin") && err.contains("move the directory aside"),
         "{err}"
     );
 }

@@ -307,8 +307,9 @@ fn services_run_under_the_units_sandbox_as_an_unprivileged_user() {
     let fin: serde_json::Value = serde_json::from_str(&read("final-status.json")).unwrap();
     assert_eq!(fin["epoch"], 4, "{fin}");
     // The checkpoint went to $STATE_DIRECTORY, written by the service user.
-    let ckpt = std::fs::metadata(out.join("learner.bin")).unwrap();
+    let ckpt = std::fs::metadata(out.join("learner.00000001.bin")).unwrap();
     assert_eq!(ckpt.uid(), 65534);
+    assert!(out.join("samples.00000002.log").exists());
     // Another user (even root) does not reach the daemon: exit 3.
     assert_eq!(read("root-refused").trim(), "3");
     assert!(read("root-babblectl.err").contains("sudo -u babble"));

@@ -1,0 +1,345 @@
+//! The append-only log of everything that changed the learner since its
+//! last snapshot: each observation (with the command that produced it, to
+//! check the replay), each queued demonstration and each goal edit.
+//! Written ahead: a record is appended before the learner applies it, so a
+//! crash loses at most the sample whose state had not arrived yet.
+//!
+//! File layout: magic `BABBLOG\0` · version u32 LE · base generation u64 LE
+//! (the snapshot this log continues) · CRC-32 of those 20 bytes u32 LE;
+//! then records: payload length u32 LE · CRC-32 of the payload u32 LE ·
+//! payload (bincode 2, standard config). Reading stops at the first record
+//! that is short or fails its checksum: a crash mid-write leaves a partial
+//! last record, which is dropped (and cut off before appending again).
+
+use serde::{Deserialize, Serialize};
+use std::fs::{File, OpenOptions};
+use std::io::{Read, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+pub const MAGIC: [u8; 8] = *b"BABBLOG\0";
+pub const VERSION: u32 = 1;
+const HEADER: usize = 8 + 4 + 8 + 4;
+/// No record is larger (a demo goal or an observation is < 300 bytes).
+const MAX_RECORD: u32 = 1 << 20;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Record {
+    /// The robot observed `x` (m) after the learner commanded `q` (rad).
+    Observe {
+        q: Vec<f64>,
+        x: Vec<f64>,
+    },
+    /// A demonstrated goal was queued for its try.
+    Demo {
+        id: u64,
+        goal: Vec<f64>,
+    },
+    /// A goal was added (m) / removed through `control`.
+    AddGoal {
+        x: Vec<f64>,
+    },
+    RemoveGoal {
+        index: u32,
+    },
+}
+
+#[derive(Debug, Error)]
+pub enum JournalError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: not a babble sample log (bad magic or header checksum)")]
+    Foreign { path: PathBuf },
+    #[error("{path}: log version {found} is not supported (this build reads {VERSION})")]
+    Version { path: PathBuf, found: u32 },
+    #[error("a record does not encode: {0}")]
+    Encode(String),
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> JournalError + '_ {
+    move |source| JournalError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn header(base_gen: u64) -> [u8; HEADER] {
+    let mut h = [0u8; HEADER];
+    h[..8].copy_from_slice(&MAGIC);
+    h[8..12].copy_from_slice(&VERSION.to_le_bytes());
+    h[12..20].copy_from_slice(&base_gen.to_le_bytes());
+    let crc = crc32fast::hash(&h[..20]);
+    h[20..24].copy_from_slice(&crc.to_le_bytes());
+    h
+}
+
+/// A log as read back.
+#[derive(Debug)]
+pub struct ReadLog {
+    pub base_gen: u64,
+    pub records: Vec<Record>,
+    /// Bytes up to the end of the last good record.
+    pub valid_len: u64,
+    /// Bytes after it (a partial or corrupted tail), dropped.
+    pub dropped_bytes: u64,
+}
+
+pub fn read(path: &Path) -> Result<ReadLog, JournalError> {
+    let mut bytes = Vec::new();
+    File::open(path)
+        .and_then(|mut f| f.read_to_end(&mut bytes))
+        .map_err(io(path))?;
+    if bytes.len() < HEADER {
+        // A crash while creating the file: nothing was logged in it yet.
+        if MAGIC.starts_with(&bytes[..bytes.len().min(8)]) {
+            return Ok(ReadLog {
+                base_gen: u64::MAX,
+                records: Vec::new(),
+                valid_len: 0,
+                dropped_bytes: bytes.len() as u64,
+            });
+        }
+        return Err(JournalError::Foreign {
+            path: path.to_path_buf(),
+        });
+    }
+    let crc = u32::from_le_bytes(bytes[20..24].try_into().unwrap());
+    if bytes[..8] != MAGIC || crc32fast::hash(&bytes[..20]) != crc {
+        return Err(JournalError::Foreign {
+            path: path.to_path_buf(),
+        });
+    }
+    let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
+    if version != VERSION {
+        return Err(JournalError::Version {
+            path: path.to_path_buf(),
+            found: version,
+        });
+    }
+    let base_gen = u64::from_le_bytes(bytes[12..20].try_into().unwrap());
+    let mut at = HEADER;
+    let mut records = Vec::new();
+    while at + 8 <= bytes.len() {
+        let len = u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap());
+        let crc = u32::from_le_bytes(bytes[at + 4..at + 8].try_into().unwrap());
+        let end = at + 8 + len as usize;
+        if len > MAX_RECORD || end > bytes.len() {
+            break;
+        }
+        let payload = &bytes[at + 8..end];
+        if crc32fast::hash(payload) != crc {
+            break;
+        }
+        match bincode::serde::decode_from_slice::<Record, _>(payload, bincode::config::standard()) {
+            Ok((r, n)) if n == payload.len() => records.push(r),
+            _ => break,
+        }
+        at = end;
+    }
+    Ok(ReadLog {
+        base_gen,
+        records,
+        valid_len: at as u64,
+        dropped_bytes: (bytes.len() - at) as u64,
+    })
+}
+
+/// The log being appended to.
+pub struct Journal {
+    file: File,
+    path: PathBuf,
+    /// fsync after this many records (1: every record).
+    sync_every: u32,
+    unsynced: u32,
+    buf: Vec<u8>,
+}
+
+impl Journal {
+    /// A new, empty log continuing snapshot `base_gen` (file and directory
+    /// fsynced before it is used).
+    pub fn create(path: &Path, base_gen: u64, sync_every: u32) -> Result<Journal, JournalError> {
+        let mut file = File::create(path).map_err(io(path))?;
+        file.write_all(&header(base_gen)).map_err(io(path))?;
+        file.sync_all().map_err(io(path))?;
+        if let Some(dir) = path.parent() {
+            File::open(dir)
+                .and_then(|d| d.sync_all())
+                .map_err(io(dir))?;
+        }
+        Ok(Self::with(file, path, sync_every))
+    }
+
+    /// Continues an existing log after its last good record (a dropped
+    /// tail is cut off first).
+    pub fn append_to(
+        path: &Path,
+        valid_len: u64,
+        sync_every: u32,
+    ) -> Result<Journal, JournalError> {
+        let mut file = OpenOptions::new()
+            .write(true)
+            .open(path)
+            .map_err(io(path))?;
+        file.set_len(valid_len).map_err(io(path))?;
+        file.seek(SeekFrom::End(0)).map_err(io(path))?;
+        file.sync_all().map_err(io(path))?;
+        Ok(Self::with(file, path, sync_every))
+    }
+
+    fn with(file: File, path: &Path, sync_every: u32) -> Journal {
+        Journal {
+            file,
+            path: path.to_path_buf(),
+            sync_every: sync_every.max(1),
+            unsynced: 0,
+            buf: Vec::with_capacity(512),
+        }
+    }
+
+    /// Appends one record with a single write(2) (so a kill leaves either
+    /// all of it or a detectable partial tail), fsynced per `sync_every`.
+    pub fn append(&mut self, r: &Record) -> Result<(), JournalError> {
+        let payload = bincode::serde::encode_to_vec(r, bincode::config::standard())
+            .map_err(|e| JournalError::Encode(e.to_string()))?;
+        self.buf.clear();
+        self.buf
+            .extend_from_slice(&(payload.len() as u32).to_le_bytes());
+        self.buf
+            .extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
+        self.buf.extend_from_slice(&payload);
+        self.file.write_all(&self.buf).map_err(io(&self.path))?;
+        self.unsynced += 1;
+        if self.unsynced >= self.sync_every {
+            self.sync()?;
+        }
+        Ok(())
+    }
+
+    pub fn sync(&mut self) -> Result<(), JournalError> {
+        if self.unsynced > 0 {
+            self.file.sync_data().map_err(io(&self.path))?;
+            self.unsynced = 0;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tmp(tag: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("babble-journal-{tag}-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    fn sample(i: usize) -> Record {
+        Record::Observe {
+            q: vec![i as f64, -0.5],
+            x: vec![0.1 * i as f64, f64::MIN_POSITIVE],
+        }
+    }
+
+    #[test]
+    fn records_round_trip_and_appending_continues() {
+        let d = tmp("rt");
+        let p = d.join("samples.1.log");
+        let mut j = Journal::create(&p, 7, 1).unwrap();
+        let mut want = vec![
+            sample(0),
+            Record::Demo {
+                id: 3,
+                goal: vec![0.2, 0.3],
+            },
+            Record::AddGoal { x: vec![0.0, 0.9] },
+            Record::RemoveGoal { index: 4 },
+        ];
+        for r in &want {
+            j.append(r).unwrap();
+        }
+        drop(j);
+        let l = read(&p).unwrap();
+        assert_eq!((l.base_gen, l.dropped_bytes), (7, 0));
+        assert_eq!(l.records, want);
+        let mut j = Journal::append_to(&p, l.valid_len, 1).unwrap();
+        j.append(&sample(9)).unwrap();
+        want.push(sample(9));
+        assert_eq!(read(&p).unwrap().records, want);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_truncated_tail_is_dropped_at_every_cut() {
+        let d = tmp("cut");
+        let p = d.join("samples.1.log");
+        let mut j = Journal::create(&p, 1, 1).unwrap();
+        for i in 0..5 {
+            j.append(&sample(i)).unwrap();
+        }
+        drop(j);
+        let full = std::fs::read(&p).unwrap();
+        let ends: Vec<u64> = {
+            // record boundaries, from a full read of prefixes
+            (HEADER..=full.len())
+                .filter(|&n| {
+                    std::fs::write(&p, &full[..n]).unwrap();
+                    read(&p).unwrap().dropped_bytes == 0
+                })
+                .map(|n| n as u64)
+                .collect()
+        };
+        assert_eq!(ends.len(), 6, "header + 5 records");
+        for n in HEADER..full.len() {
+            std::fs::write(&p, &full[..n]).unwrap();
+            let l = read(&p).unwrap();
+            let kept = ends.iter().filter(|&&e| e <= n as u64).count() - 1;
+            assert_eq!(l.records.len(), kept, "cut at {n}");
+            assert_eq!(l.valid_len + l.dropped_bytes, n as u64);
+            // appending after a cut gives a clean log again
+            let mut j = Journal::append_to(&p, l.valid_len, 1).unwrap();
+            j.append(&sample(42)).unwrap();
+            let again = read(&p).unwrap();
+            assert_eq!(again.dropped_bytes, 0);
+            assert_eq!(again.records.len(), kept + 1);
+        }
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_flipped_bit_stops_the_replay_there_and_a_foreign_file_is_refused() {
+        let d = tmp("flip");
+        let p = d.join("samples.1.log");
+        let mut j = Journal::create(&p, 1, 8).unwrap();
+        for i in 0..4 {
+            j.append(&sample(i)).unwrap();
+        }
+        j.sync().unwrap();
+        drop(j);
+        let full = std::fs::read(&p).unwrap();
+        let rec = (full.len() - HEADER) / 4;
+        for byte in HEADER..full.len() {
+            let mut b = full.clone();
+            b[byte] ^= 0x10;
+            std::fs::write(&p, &b).unwrap();
+            let l = read(&p).unwrap();
+            assert_eq!(l.records.len(), (byte - HEADER) / rec, "flip at {byte}");
+            assert_eq!(
+                l.records[..],
+                (0..4).map(sample).collect::<Vec<_>>()[..l.records.len()]
+            );
+        }
+        for byte in 0..HEADER {
+            let mut b = full.clone();
+            b[byte] ^= 0x01;
+            std::fs::write(&p, &b).unwrap();
+            assert!(read(&p).is_err(), "header flip at {byte}");
+        }
+        std::fs::write(&p, b"hello, world, this is not a babble log").unwrap();
+        assert!(matches!(read(&p), Err(JournalError::Foreign { .. })));
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+}

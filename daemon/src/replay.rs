@@ -1,0 +1,69 @@
+//! Start-up replay: the records logged since the snapshot go through the
+//! same session code that produced them, in the same order, so the learner
+//! ends where it was. Each observation record carries the command the
+//! learner issued before it; replay recomputes that command and compares
+//! it bit for bit, so a replay that would diverge (a changed scenario, a
+//! non-deterministic build) is caught instead of silently learning garbage.
+
+use crate::journal::Record;
+use crate::session::{DemoTry, Session};
+use anyhow::{bail, Result};
+
+#[derive(Debug, Default, PartialEq)]
+pub struct Replayed {
+    pub records: usize,
+    pub observations: usize,
+    pub demos: usize,
+    pub goal_edits: usize,
+}
+
+pub fn replay(sess: &mut Session, records: &[Record]) -> Result<Replayed> {
+    let mut r = Replayed::default();
+    for (k, rec) in records.iter().enumerate() {
+        match rec {
+            Record::Observe { q, x } => {
+                let (qc, _) = sess.next_command();
+                let same = qc.len() == q.len()
+                    && qc.iter().zip(q).all(|(a, b)| a.to_bits() == b.to_bits());
+                if !same {
+                    bail!(
+                        "replay diverged at record {k}: the learner now commands {qc:?}, the log says {q:?} \
+                         (was the scenario edited since the log was written?); \
+                         move the state directory aside, or restore the scenario"
+                    );
+                }
+                if x.len() != sess.gb.llm().input_dim() {
+                    bail!(
+                        "record {k}: observation of dimension {}, the learner's is {}",
+                        x.len(),
+                        sess.gb.llm().input_dim()
+                    );
+                }
+                sess.observe(x)
+                    .map_err(|e| anyhow::anyhow!("replaying record {k}: {e}"))?;
+                r.observations += 1;
+            }
+            Record::Demo { id, goal } => {
+                sess.demo(DemoTry {
+                    id: *id,
+                    goal: goal.clone(),
+                });
+                r.demos += 1;
+            }
+            // Logged before they were applied: one that was refused then
+            // is refused again now, identically.
+            Record::AddGoal { x } => {
+                let _ = sess.gb.add_goal(x);
+                r.goal_edits += 1;
+            }
+            Record::RemoveGoal { index } => {
+                let _ = sess.gb.remove_goal(*index as usize);
+                r.goal_edits += 1;
+            }
+        }
+        r.records += 1;
+    }
+    // Strategy events were logged when they first happened.
+    let _ = sess.gb.take_events();
+    Ok(r)
+}

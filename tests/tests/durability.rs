@@ -1,0 +1,274 @@
+//! Nothing learned is lost: kill -9 at random moments, truncated and
+//! bit-flipped state files. Real processes: babbled in lockstep against a
+//! noise-free babble-sim, so the robot's answer to a command is a function
+//! of the command alone and a run that lost nothing ends with exactly the
+//! learner an uninterrupted run ends with. What is compared: the final
+//! snapshot file, byte for byte (bincode of the whole learner: prototypes,
+//! weights, goals, error statistics, interest, strategy, random streams).
+
+use babble_tests::{bin, unique_prefix, workspace, Proc, TempDir};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+const SCENARIO: &str = "sim/scenarios/planar10.toml";
+
+fn sim(prefix: &str, log: &Path) -> Proc {
+    Proc(
+        Command::new(bin("babble-sim", "babble-sim"))
+            .args(["serve", "--scenario", SCENARIO, "--prefix", prefix])
+            .args(["--lockstep", "--noise-m", "0"])
+            .current_dir(workspace())
+            .env("RUST_LOG", "info")
+            .stderr(std::fs::File::create(log).unwrap())
+            .spawn()
+            .unwrap(),
+    )
+}
+
+fn daemon(prefix: &str, state: &Path, epochs: u64, log: &Path) -> Command {
+    let mut c = Command::new(bin("babbled", "babbled"));
+    c.args(["--scenario", SCENARIO, "--prefix", prefix, "--lockstep"])
+        .arg("--state-dir")
+        .arg(state)
+        .args(["--max-epochs", &epochs.to_string()])
+        .current_dir(workspace())
+        .env("RUST_LOG", "info")
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(log).unwrap());
+    c
+}
+
+fn run_to_end(prefix: &str, state: &Path, epochs: u64, log: &Path) -> std::process::ExitStatus {
+    daemon(prefix, state, epochs, log).status().unwrap()
+}
+
+/// The newest snapshot in a state directory and its bytes.
+fn newest_snapshot(state: &Path) -> (PathBuf, Vec<u8>) {
+    let mut snaps: Vec<PathBuf> = std::fs::read_dir(state)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            let n = p.file_name().unwrap().to_str().unwrap();
+            n.starts_with("learner.") && n.ends_with(".bin") && n != "learner.bin.tmp"
+        })
+        .collect();
+    snaps.sort();
+    let p = snaps.pop().expect("no snapshot");
+    let b = std::fs::read(&p).unwrap();
+    (p, b)
+}
+
+/// "samples=N" from the sim's closing line: commands received in mode SAMPLE.
+fn sim_samples(sim: Proc, log: &Path) -> u64 {
+    assert!(sim.terminate().success());
+    let text = std::fs::read_to_string(log).unwrap();
+    let line = text
+        .lines()
+        .find(|l| l.contains("babble-sim stopping"))
+        .unwrap_or_else(|| panic!("no closing line in {text}"));
+    field(line, "samples").unwrap()
+}
+
+fn field(line: &str, key: &str) -> Option<u64> {
+    let at = line.find(&format!(" {key}="))? + key.len() + 2;
+    line[at..]
+        .split(|c: char| !c.is_ascii_digit())
+        .next()?
+        .parse()
+        .ok()
+}
+
+/// `samples=` of the daemon's "resumed from" line.
+fn resumed_samples(log: &str) -> u64 {
+    let l = log
+        .lines()
+        .find(|l| l.contains("resumed from"))
+        .unwrap_or_else(|| panic!("no resume line in {log}"));
+    field(l, "samples").unwrap()
+}
+
+/// A reference: the uninterrupted run's final snapshot and sample commands.
+fn reference(dir: &TempDir, epochs: u64) -> (Vec<u8>, u64) {
+    let prefix = unique_prefix("dur-ref");
+    let s = sim(&prefix, &dir.path().join("ref-sim.log"));
+    let state = dir.path().join("ref-state");
+    assert!(run_to_end(&prefix, &state, epochs, &dir.path().join("ref.log")).success());
+    let (_, bytes) = newest_snapshot(&state);
+    (bytes, sim_samples(s, &dir.path().join("ref-sim.log")))
+}
+
+/// A tiny deterministic generator for the kill moments.
+struct Lcg(u64);
+impl Lcg {
+    fn next_ms(&mut self, lo: u64, hi: u64) -> u64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        lo + (self.0 >> 33) % (hi - lo)
+    }
+}
+
+#[test]
+fn kill_9_at_20_random_moments_loses_nothing() {
+    const EPOCHS: u64 = 400;
+    let dir = TempDir::new("kill9");
+    let (want, ref_samples) = reference(&dir, EPOCHS);
+
+    let prefix = unique_prefix("dur-kill");
+    let sim_log = dir.path().join("sim.log");
+    let s = sim(&prefix, &sim_log);
+    let state = dir.path().join("state");
+    let mut rng = Lcg(0x5eed_2026);
+    let mut resumed_at = Vec::new();
+    for i in 0..20 {
+        let log = dir.path().join(format!("run{i}.log"));
+        let mut child = daemon(&prefix, &state, EPOCHS, &log).spawn().unwrap();
+        let ms = rng.next_ms(100, 450);
+        std::thread::sleep(Duration::from_millis(ms));
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "run {i} ended before its kill at {ms} ms: raise EPOCHS"
+        );
+        child.kill().unwrap(); // SIGKILL
+        child.wait().unwrap();
+        if i > 0 {
+            let text = std::fs::read_to_string(&log).unwrap();
+            if let Some(l) = text.lines().find(|l| l.contains("resumed from")) {
+                resumed_at.push(field(l, "samples").unwrap());
+            }
+        }
+    }
+    // The sample count only moves forward across restarts.
+    assert!(
+        resumed_at.windows(2).all(|w| w[0] <= w[1]),
+        "{resumed_at:?}"
+    );
+    assert!(*resumed_at.last().unwrap() > 0, "{resumed_at:?}");
+    let last_log = dir.path().join("final.log");
+    let status = run_to_end(&prefix, &state, EPOCHS, &last_log);
+    let text = std::fs::read_to_string(&last_log).unwrap();
+    assert!(status.success(), "{text}");
+    assert!(text.contains("resumed from"), "{text}");
+    let (_, got) = newest_snapshot(&state);
+    let samples = sim_samples(s, &sim_log);
+    // At most the sample under way at each kill is executed twice.
+    let redone = samples - ref_samples;
+    eprintln!(
+        "kill -9 x20: resumed at samples {resumed_at:?}; sample commands {samples} vs {ref_samples} uninterrupted ({redone} executed twice)"
+    );
+    assert!(redone <= 20, "{redone} samples executed twice in 20 kills");
+    assert!(
+        got == want,
+        "the learner after 20 kills differs from the uninterrupted run's"
+    );
+}
+
+/// A clean run of `epochs` into a fresh state directory.
+fn clean_state(dir: &TempDir, tag: &str, prefix: &str, epochs: u64) -> PathBuf {
+    let state = dir.path().join(tag);
+    let log = dir.path().join(format!("{tag}-first.log"));
+    assert!(run_to_end(prefix, &state, epochs, &log).success());
+    state
+}
+
+fn flip(path: &Path, at_fraction: f64) {
+    let mut b = std::fs::read(path).unwrap();
+    let i = ((b.len() as f64) * at_fraction) as usize;
+    b[i] ^= 0x20;
+    std::fs::write(path, b).unwrap();
+}
+
+#[test]
+fn damaged_snapshots_and_logs_fall_back_or_stop_with_the_file_named() {
+    const FIRST: u64 = 6;
+    const EPOCHS: u64 = 12;
+    let dir = TempDir::new("damage");
+    let (want, _) = reference(&dir, EPOCHS);
+    let prefix = unique_prefix("dur-damage");
+    let sim_log = dir.path().join("sim.log");
+    let s = sim(&prefix, &sim_log);
+    let resume = |state: &Path, tag: &str| -> (std::process::ExitStatus, String) {
+        let log = dir.path().join(format!("{tag}.log"));
+        let st = run_to_end(&prefix, state, EPOCHS, &log);
+        (st, std::fs::read_to_string(&log).unwrap())
+    };
+    let gen = |state: &Path, g: u64| state.join(format!("learner.{g:08}.bin"));
+    let log_of = |state: &Path, g: u64| state.join(format!("samples.{g:08}.log"));
+
+    // (a) The newest snapshot bit-flipped: the previous generation plus
+    // both logs give the same learner; the bad file is kept aside.
+    let state = clean_state(&dir, "a", &prefix, FIRST);
+    assert!(gen(&state, 2).exists() && log_of(&state, 1).exists());
+    flip(&gen(&state, 2), 0.5);
+    let (st, text) = resume(&state, "a");
+    assert!(st.success(), "{text}");
+    assert!(
+        text.contains("learner.00000002.bin") && text.contains("checksum"),
+        "{text}"
+    );
+    assert!(state.join("learner.00000002.bin.corrupt").exists());
+    assert!(newest_snapshot(&state).1 == want, "(a) differs");
+
+    // (b) A crash before the final snapshot, mid-write of the last record:
+    // the partial record is dropped (and said so); its sample is redone.
+    let state = clean_state(&dir, "b", &prefix, FIRST);
+    std::fs::remove_file(gen(&state, 2)).unwrap();
+    std::fs::remove_file(log_of(&state, 2)).unwrap();
+    let l = log_of(&state, 1);
+    let len = std::fs::metadata(&l).unwrap().len();
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(&l)
+        .unwrap()
+        .set_len(len - 5)
+        .unwrap();
+    let (st, text) = resume(&state, "b");
+    assert!(st.success(), "{text}");
+    assert!(
+        text.contains("dropped a partial or damaged tail") && text.contains("kept"),
+        "{text}"
+    );
+    // Everything but the cut record was replayed: all FIRST epochs' samples
+    // (the cut one was the last test-goal try, not a sample).
+    assert_eq!(resumed_samples(&text), FIRST * 100, "{text}");
+    assert!(newest_snapshot(&state).1 == want, "(b) differs");
+
+    // (c) A bit flip in the middle of the log: replay stops there, the rest
+    // is learned again from the robot; still the same learner.
+    let state = clean_state(&dir, "c", &prefix, FIRST);
+    std::fs::remove_file(gen(&state, 2)).unwrap();
+    std::fs::remove_file(log_of(&state, 2)).unwrap();
+    flip(&log_of(&state, 1), 0.5);
+    let (st, text) = resume(&state, "c");
+    assert!(st.success(), "{text}");
+    assert!(text.contains("dropped a partial or damaged tail"), "{text}");
+    let n = resumed_samples(&text);
+    assert!(n > 0 && n < FIRST * 100, "{n}: {text}");
+    assert!(newest_snapshot(&state).1 == want, "(c) differs");
+
+    // (d) Every snapshot unusable (one flipped, one foreign): no start, the
+    // files named, nothing touched.
+    let state = clean_state(&dir, "d", &prefix, FIRST);
+    flip(&gen(&state, 2), 0.3);
+    std::fs::write(gen(&state, 1), b"not a babble file at all").unwrap();
+    let before: Vec<_> = std::fs::read_dir(&state)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    let (st, text) = resume(&state, "d");
+    assert_eq!(st.code(), Some(1), "{text}");
+    assert!(
+        text.contains("learner.00000001.bin")
+            && text.contains("learner.00000002.bin")
+            && text.contains("move the directory aside"),
+        "{text}"
+    );
+    let after: Vec<_> = std::fs::read_dir(&state)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(before.len(), after.len());
+    drop(s);
+}
