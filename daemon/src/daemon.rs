@@ -6,6 +6,7 @@ use crate::checkpoint::Store;
 use crate::journal::Record;
 use crate::loopstats::LoopStats;
 use crate::queries::{control_answer, demo_verdict, Model, SharedModel, ToLoop};
+use crate::safety;
 use crate::session::{DemoTry, Event, Session};
 use anyhow::{anyhow, Result};
 use babble::protocol::services::{self, STATUS};
@@ -45,6 +46,15 @@ pub struct Daemon {
     pub x_now: Vec<f64>,
     pub rate_hz: f64,
     pub stats: Arc<LoopStats>,
+    /// Set when the safety layer refused the learner's command: the daemon
+    /// holds (sends nothing) until `resume`.
+    pub safety_fault: Option<String>,
+    /// The refused command, retried on `resume` (the learner has issued it
+    /// and waits for its observation; asking for another would break the
+    /// replay of the log).
+    unsent: Option<(Vec<f64>, u32)>,
+    /// Testing only: corrupts the learner's output before the safety layer.
+    pub fault_injection: Option<LearnerFault>,
     joint_limits: Vec<[f64; 2]>,
     model: SharedModel,
     from_queries: Receiver<ToLoop>,
@@ -101,6 +111,9 @@ impl Daemon {
             x_now,
             rate_hz: w.rate_hz,
             stats: w.stats,
+            safety_fault: None,
+            unsent: None,
+            fault_injection: None,
             joint_limits: w.joint_limits,
             model: w.model,
             from_queries: w.from_queries,
@@ -117,7 +130,8 @@ impl Daemon {
     pub fn mode(&self) -> u32 {
         if self.paused {
             run_mode::PAUSED
-        } else if !self.stats.robot_connected.load(Ordering::Relaxed) {
+        } else if self.safety_fault.is_some() || !self.stats.robot_connected.load(Ordering::Relaxed)
+        {
             run_mode::HOLD
         } else if matches!(self.sess.gb.strategy().mode(), Mode::Extrinsic(_)) {
             run_mode::EXTRINSIC
@@ -209,6 +223,53 @@ impl Daemon {
         Ok(())
     }
 
+    /// The next command for the robot, through the safety layer: the
+    /// learner's command clamped into the joint limits, or `None` (hold,
+    /// with the reason in status) if it is not finite.
+    pub fn next_safe_command(&mut self) -> Option<(Vec<f64>, u32)> {
+        if self.safety_fault.is_some() {
+            return None;
+        }
+        let (mut q, m) = match self.unsent.take() {
+            Some(c) => c,
+            None => {
+                let (q, m) = self.sess.next_command();
+                let mut q = q.to_vec();
+                if let Some(f) = self.fault_injection {
+                    f.apply(&mut q, self.sess.gb.samples());
+                }
+                (q, m)
+            }
+        };
+        let raw = q.clone();
+        match safety::clamp_to_limits(&mut q, &self.joint_limits) {
+            Ok(0) => Some((q, m)),
+            Ok(n) => {
+                let total = self
+                    .stats
+                    .safety_clamped
+                    .fetch_add(n as u64, Ordering::Relaxed)
+                    + n as u64;
+                if total <= 10 || total.is_power_of_two() {
+                    tracing::warn!(
+                        clamped_total = total,
+                        "safety: the learner's command {raw:?} lies beyond the joint limits; clamped"
+                    );
+                }
+                Some((q, m))
+            }
+            Err(e) => {
+                let why = format!("safety: {e}");
+                tracing::error!("{why}");
+                self.reason = why.clone();
+                self.safety_fault = Some(why);
+                self.unsent = Some((raw, m));
+                self.publish_status(self.mode());
+                None
+            }
+        }
+    }
+
     /// A new snapshot generation if the session is at a point where the
     /// learner is its whole state; otherwise the log alone (synced) keeps
     /// everything. Returns whether a snapshot was written.
@@ -241,6 +302,9 @@ impl Daemon {
             }
             Control::Resume => {
                 self.paused = false;
+                if self.safety_fault.take().is_some() {
+                    self.reason.clear();
+                }
                 tracing::info!("resumed by a client");
                 control_answer(answer::OK, "resumed", &[])
             }
@@ -441,5 +505,36 @@ impl Daemon {
         let s = self.publish_status(run_mode::STOPPED);
         self.checkpoint()?;
         Ok(s)
+    }
+}
+
+/// Fault injection for the safety-layer test (`--fault-learner`): what a
+/// broken learner might output.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LearnerFault {
+    /// Every command scaled by 1000 (far beyond the joint limits).
+    Explode,
+    /// A NaN in joint 0 once the learner has taken this many samples.
+    NanAfter(u64),
+}
+
+impl LearnerFault {
+    pub fn parse(s: &str) -> Result<LearnerFault> {
+        match s.split_once(':') {
+            None if s == "explode" => Ok(LearnerFault::Explode),
+            Some(("nan", n)) => n
+                .parse()
+                .map(LearnerFault::NanAfter)
+                .map_err(|_| anyhow!("--fault-learner nan:N needs a sample count, got {n:?}")),
+            _ => Err(anyhow!("--fault-learner {s:?}: expected explode or nan:N")),
+        }
+    }
+
+    fn apply(self, q: &mut [f64], samples: u64) {
+        match self {
+            LearnerFault::Explode => q.iter_mut().for_each(|v| *v *= 1e3),
+            LearnerFault::NanAfter(n) if samples >= n => q[0] = f64::NAN,
+            LearnerFault::NanAfter(_) => {}
+        }
     }
 }

@@ -34,13 +34,12 @@ pub fn run(
             d.handle_requests()?;
         }
         d.tick();
-        if d.paused {
+        if d.paused || d.safety_fault.is_some() {
             std::thread::sleep(Duration::from_millis(20));
             continue;
         }
-        let (q, mode) = {
-            let (q, m) = d.sess.next_command();
-            (q.to_vec(), m)
+        let Some((q, mode)) = d.next_safe_command() else {
+            continue; // holding: the reason is in status
         };
         seq += 1;
         link.send(seq, mode, &q)?;

@@ -20,6 +20,8 @@ pub struct LoopStats {
     /// Heartbeats for the service watchdog: bumped on every cycle of the
     /// control loop and of the learner (the same thread in lockstep).
     pub loop_beat: AtomicU64,
+    /// Joint values the safety layer clamped (limits or steps).
+    pub safety_clamped: AtomicU64,
     pub learner_beat: AtomicU64,
 }
 

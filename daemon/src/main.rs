@@ -14,6 +14,7 @@ mod queries;
 mod realtime;
 mod replay;
 mod robot;
+mod safety;
 mod session;
 mod status;
 mod watchdog;
@@ -101,6 +102,10 @@ struct Args {
     /// it starts (proves that the systemd watchdog trips).
     #[arg(long, hide = true)]
     fault_stall_after_s: Option<f64>,
+    /// Testing only: corrupt the learner's commands before the safety
+    /// layer (`explode`: ×1000; `nan:N`: a NaN once N samples were taken).
+    #[arg(long, hide = true)]
+    fault_learner: Option<String>,
 }
 
 impl Args {
@@ -243,7 +248,12 @@ fn main() {
         if args.check_config {
             check_config(&s)
         } else {
-            run(s, args.stall_after()?)
+            let fault = args
+                .fault_learner
+                .as_deref()
+                .map(daemon::LearnerFault::parse)
+                .transpose()?;
+            run(s, args.stall_after()?, fault)
         }
     });
     if let Err(e) = r {
@@ -310,7 +320,11 @@ fn recover_state(s: &Settings, sc: &Scenario) -> Result<Option<(Session, Store)>
     Ok(Some((sess, store)))
 }
 
-fn run(args: Settings, stall_after: Option<Duration>) -> Result<()> {
+fn run(
+    args: Settings,
+    stall_after: Option<Duration>,
+    fault: Option<daemon::LearnerFault>,
+) -> Result<()> {
     let sc = Scenario::load(&args.scenario)?;
     let mut watchdog = watchdog::Watchdog::from_env()?;
     std::fs::create_dir_all(&args.state_dir)
@@ -397,6 +411,7 @@ fn run(args: Settings, stall_after: Option<Duration>) -> Result<()> {
         )?;
         tracing::info!("robot connected on prefix '{}' (lockstep)", args.prefix);
         let (mut d, q) = start_daemon(saved, chans, st.q.as_slice(), st.x.as_slice())?;
+        d.fault_injection = fault;
         watchdog.ready(&ready_status(&d, &args.prefix), stats.clone(), stop.clone());
         let r = lockstep::run(&mut d, &mut link, 1, &stop, stall_after);
         (d, q, r.map(|_| None))
@@ -463,6 +478,7 @@ fn run(args: Settings, stall_after: Option<Duration>) -> Result<()> {
             args.rate_hz
         );
         let (mut d, q) = start_daemon(saved, chans, first.q.as_slice(), first.x.as_slice())?;
+        d.fault_injection = fault;
         watchdog.ready(&ready_status(&d, &args.prefix), stats.clone(), stop.clone());
         let r = realtime::learn(&mut d, &sh);
         (d, q, r.map(|_| Some((rt, outbox))))
@@ -503,6 +519,7 @@ fn run(args: Settings, stall_after: Option<Duration>) -> Result<()> {
         j["loop"]["realtime_scheduling"] = stats.realtime_scheduling.load(Ordering::Relaxed).into();
         j["loop"]["period_max_us"] = (stats.period.max() as f64 / 1e3).into();
         j["loop"]["lateness_max_us"] = (stats.lateness.max() as f64 / 1e3).into();
+        j["safety_clamped"] = stats.safety_clamped.load(Ordering::Relaxed).into();
         std::fs::write(p, serde_json::to_string_pretty(&j)? + "\n")
             .with_context(|| format!("writing {}", p.display()))?;
     }

@@ -21,6 +21,7 @@ use crate::alloc_count;
 use crate::daemon::Daemon;
 use crate::loopstats::LoopStats;
 use crate::robot::RobotLink;
+use crate::safety;
 use anyhow::{anyhow, Result};
 use babble::protocol::validate::{Joints, Pos};
 use babble::protocol::{mode, JointCommand};
@@ -192,6 +193,27 @@ pub fn control_loop(
     let mut settled_since: Option<u64> = None;
     let mut last_state_ns = 0u64;
     let mut setpoint = [0.0f64; 16];
+    // Safety layer, second use: every set-point within the joint limits and
+    // at most velocity limit × period from the previous one.
+    let mut last_sent = [0.0f64; 16];
+    let mut max_step = [0.0f64; 16];
+    for (s, v) in max_step.iter_mut().zip(&cfg.max_velocity) {
+        *s = v * period_ns as f64 * 1e-9;
+    }
+    let safe = |sp: &mut [f64], prev: &[f64]| -> bool {
+        match safety::clamp_to_limits(sp, &joint_limits) {
+            Ok(c) => {
+                let c = c + safety::clamp_step(sp, prev, &max_step[..n]);
+                if c > 0 {
+                    sh.stats
+                        .safety_clamped
+                        .fetch_add(c as u64, Ordering::Relaxed);
+                }
+                true
+            }
+            Err(_) => false, // never sent; the learner checks targets first
+        }
+    };
     let mut prev = now_ns();
     let mut next = prev + period_ns;
     let mut allocs_at_warmup = 0u64;
@@ -253,6 +275,7 @@ pub fn control_loop(
             }
             if let Some(t) = pending.take() {
                 traj = Some(plan(st.q.as_slice(), &t, &cfg.max_velocity, now, period_ns));
+                last_sent[..n].copy_from_slice(st.q.as_slice());
                 settled_since = None;
             }
         }
@@ -263,17 +286,20 @@ pub fn control_loop(
             for j in 0..n {
                 setpoint[j] = t.q0[j] + s * (t.q1[j] - t.q0[j]);
             }
-            seq += 1;
-            send(JointCommand::new(
-                seq,
-                if elapsed >= t.duration_ns {
-                    t.mode
-                } else {
-                    mode::TRAJECTORY
-                },
-                &setpoint[..n],
-                now,
-            ));
+            if safe(&mut setpoint[..n], &last_sent[..n]) {
+                last_sent[..n].copy_from_slice(&setpoint[..n]);
+                seq += 1;
+                send(JointCommand::new(
+                    seq,
+                    if elapsed >= t.duration_ns {
+                        t.mode
+                    } else {
+                        mode::TRAJECTORY
+                    },
+                    &setpoint[..n],
+                    now,
+                ));
+            }
             if elapsed >= t.duration_ns {
                 let err =
                     st.q.as_slice()
@@ -304,8 +330,12 @@ pub fn control_loop(
             }
         } else if let Some(h) = &hold {
             // Keep streaming the last target so the robot never times out.
-            seq += 1;
-            send(JointCommand::new(seq, mode::TRAJECTORY, &h[..n], now));
+            let mut sp = *h;
+            if safe(&mut sp[..n], &last_sent[..n]) {
+                last_sent[..n].copy_from_slice(&sp[..n]);
+                seq += 1;
+                send(JointCommand::new(seq, mode::TRAJECTORY, &sp[..n], now));
+            }
         }
         if finished {
             traj = None;
@@ -372,14 +402,15 @@ pub fn learn(d: &mut Daemon, sh: &Shared) -> Result<()> {
         if !outstanding {
             d.handle_requests()?;
             if !d.paused {
-                let (q, m) = d.sess.next_command();
-                sh.to_loop
-                    .push(Target {
-                        q: Joints::from_slice(q),
-                        mode: m,
-                    })
-                    .map_err(|_| anyhow!("target queue full"))?;
-                outstanding = true;
+                if let Some((q, m)) = d.next_safe_command() {
+                    sh.to_loop
+                        .push(Target {
+                            q: Joints::from_slice(&q),
+                            mode: m,
+                        })
+                        .map_err(|_| anyhow!("target queue full"))?;
+                    outstanding = true;
+                }
             }
         }
     }

@@ -1,0 +1,126 @@
+//! The last check before the robot, after the learner: every joint command
+//! babbled sends passes through here. A non-finite value is never sent (the
+//! daemon holds and says why); a value beyond a joint limit is clamped into
+//! it; in real time, the step between consecutive set-points is clamped to
+//! the joint's velocity limit × the loop period. The robot side checks
+//! again (babble-sim, the Baxter adapter): two independent layers.
+//!
+//! Allocation-free (the control loop calls it); positions in radians.
+
+use thiserror::Error;
+
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SafetyFault {
+    #[error("the learner produced a non-finite command (joint {joint}: {value}); holding, nothing was sent — `resume` retries the same command, restarting from the checkpoint discards it")]
+    NonFinite { joint: usize, value: f64 },
+    #[error("the learner produced a command for {got} joints, the robot has {want}; holding")]
+    Count { got: usize, want: usize },
+}
+
+/// Clamps `q` into `limits` in place. Errors (and changes nothing) if any
+/// value is not finite or the count is wrong; otherwise returns how many
+/// joints were clamped.
+pub fn clamp_to_limits(q: &mut [f64], limits: &[[f64; 2]]) -> Result<u32, SafetyFault> {
+    if q.len() != limits.len() {
+        return Err(SafetyFault::Count {
+            got: q.len(),
+            want: limits.len(),
+        });
+    }
+    if let Some(joint) = q.iter().position(|v| !v.is_finite()) {
+        return Err(SafetyFault::NonFinite {
+            joint,
+            value: q[joint],
+        });
+    }
+    let mut clamped = 0;
+    for (v, [lo, hi]) in q.iter_mut().zip(limits) {
+        let c = v.clamp(*lo, *hi);
+        if c != *v {
+            *v = c;
+            clamped += 1;
+        }
+    }
+    Ok(clamped)
+}
+
+/// Real time: limits the step from `prev` (the last set-point sent) to `q`
+/// to `max_step[j]` (velocity limit × period, rad) per joint, in place.
+/// Returns how many joints were slowed. Both must already be finite.
+pub fn clamp_step(q: &mut [f64], prev: &[f64], max_step: &[f64]) -> u32 {
+    let mut clamped = 0;
+    for ((v, p), s) in q.iter_mut().zip(prev).zip(max_step) {
+        // A hair of slack: the planner's own set-points reach the limit
+        // exactly and must not be counted.
+        let s = s * (1.0 + 1e-9);
+        let c = v.clamp(p - s, p + s);
+        if c != *v {
+            *v = c;
+            clamped += 1;
+        }
+    }
+    clamped
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const L: [[f64; 2]; 3] = [[-1.0, 1.0], [0.0, 2.0], [-0.5, 0.5]];
+
+    #[test]
+    fn within_limits_is_untouched_beyond_is_clamped() {
+        let mut q = [0.3, 1.0, -0.5];
+        assert_eq!(clamp_to_limits(&mut q, &L), Ok(0));
+        assert_eq!(q, [0.3, 1.0, -0.5]);
+        let mut q = [1e6, -3.0, 0.2];
+        assert_eq!(clamp_to_limits(&mut q, &L), Ok(2));
+        assert_eq!(q, [1.0, 0.0, 0.2]);
+        let mut q = [f64::MAX, f64::MIN, -0.0];
+        assert_eq!(clamp_to_limits(&mut q, &L), Ok(2));
+        assert_eq!(q, [1.0, 0.0, -0.0]);
+    }
+
+    #[test]
+    fn non_finite_or_wrong_count_is_refused_and_nothing_changes() {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let mut q = [5.0, bad, 0.0];
+            let e = clamp_to_limits(&mut q, &L).unwrap_err();
+            assert!(matches!(e, SafetyFault::NonFinite { joint: 1, .. }));
+            assert_eq!(q[0], 5.0, "nothing clamped on refusal");
+        }
+        let mut q = [0.0; 2];
+        assert_eq!(
+            clamp_to_limits(&mut q, &L),
+            Err(SafetyFault::Count { got: 2, want: 3 })
+        );
+    }
+
+    #[test]
+    fn steps_are_limited_per_joint() {
+        let prev = [0.0, 1.0, 0.0];
+        let step = [0.01, 0.02, 0.5];
+        let mut q = [0.5, 0.99, -0.2];
+        assert_eq!(clamp_step(&mut q, &prev, &step), 1);
+        assert_eq!(q, [0.01, 0.99, -0.2]);
+        let mut q = [-0.01, 1.02, 0.5];
+        assert_eq!(clamp_step(&mut q, &prev, &step), 0, "exactly at the limit");
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn accepted_commands_always_lie_within_the_limits(
+            raw in proptest::collection::vec(proptest::num::f64::ANY, 3),
+        ) {
+            let mut q = raw.clone();
+            match clamp_to_limits(&mut q, &L) {
+                Ok(_) => {
+                    for (v, [lo, hi]) in q.iter().zip(&L) {
+                        proptest::prop_assert!(v >= lo && v <= hi);
+                    }
+                }
+                Err(_) => proptest::prop_assert!(raw.iter().any(|v| !v.is_finite())),
+            }
+        }
+    }
+}
