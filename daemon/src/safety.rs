@@ -52,10 +52,8 @@ pub fn clamp_step(q: &mut [f64], prev: &[f64], max_step: &[f64]) -> u32 {
     for ((v, p), s) in q.iter_mut().zip(prev).zip(max_step) {
         // A hair of slack: the planner's own set-points reach the limit
         // exactly and must not be counted.
-        let s = s * (1.0 + 1e-9);
-        let c = v.clamp(p - s, p + s);
-        if c != *v {
-            *v = c;
+        if (*v - p).abs() > s * (1.0 + 1e-9) {
+            *v = v.clamp(p - s, p + s);
             clamped += 1;
         }
     }
