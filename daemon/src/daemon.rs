@@ -55,6 +55,7 @@ pub struct Daemon {
     unsent: Option<(Vec<f64>, u32)>,
     /// Testing only: corrupts the learner's output before the safety layer.
     pub fault_injection: Option<LearnerFault>,
+    refused_demos: u64,
     joint_limits: Vec<[f64; 2]>,
     model: SharedModel,
     from_queries: Receiver<ToLoop>,
@@ -114,6 +115,7 @@ impl Daemon {
             safety_fault: None,
             unsent: None,
             fault_injection: None,
+            refused_demos: 0,
             joint_limits: w.joint_limits,
             model: w.model,
             from_queries: w.from_queries,
@@ -211,7 +213,13 @@ impl Daemon {
                     self.sess.demo(DemoTry { id, goal })
                 }
                 ToLoop::DemoRefused { reason } => {
-                    tracing::warn!("{reason}");
+                    // Rate-limited: a faulty perception stack must not
+                    // flood the journal.
+                    self.refused_demos += 1;
+                    let n = self.refused_demos;
+                    if n <= 10 || n.is_power_of_two() {
+                        tracing::warn!(refused_total = n, "{reason}");
+                    }
                     self.last_demo = reason;
                 }
                 ToLoop::Control(c, reply) => {

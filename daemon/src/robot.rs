@@ -31,6 +31,7 @@ pub struct RobotLink {
     joint_limits: Vec<[f64; 2]>,
     workspace: Vec<[f64; 2]>,
     refused: u64,
+    estop_reports: u64,
     /// The last `drain` received at least one valid state.
     fresh: bool,
     pub latest: Option<State>,
@@ -86,6 +87,7 @@ impl RobotLink {
             joint_limits: joint_limits.to_vec(),
             workspace: workspace.to_vec(),
             refused: 0,
+            estop_reports: 0,
             fresh: false,
             latest: None,
         })
@@ -147,7 +149,14 @@ impl RobotLink {
                 }
                 Ok(Valid::State { flags: f, .. }) => {
                     if f & (flags::ESTOP | flags::DISABLED) != 0 {
-                        tracing::warn!("robot reports e-stop or disabled (flags {f:#x})");
+                        self.estop_reports += 1;
+                        let n = self.estop_reports;
+                        if n <= 10 || n.is_power_of_two() {
+                            tracing::warn!(
+                                reports = n,
+                                "robot reports e-stop or disabled (flags {f:#x})"
+                            );
+                        }
                     }
                 }
                 Ok(_) => {}
