@@ -2,6 +2,7 @@
 //! runner. The learning itself lives in the `babble` crate.
 
 pub mod assoc;
+pub mod baxter;
 pub mod demos;
 pub mod experiment;
 pub mod planar;

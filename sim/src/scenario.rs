@@ -2,6 +2,7 @@
 //! parameters of one experiment. Every key is documented in README.md.
 //! Validation names the offending key and value.
 
+use crate::baxter::BaxterArm;
 use crate::planar::PlanarArm;
 use crate::robot::Robot;
 use babble::{LearningParams, Signal};
@@ -108,6 +109,8 @@ fn default_seed() -> u64 {
 struct RobotSection {
     kind: String,
     links: Option<Vec<f64>>,
+    /// Baxter: the end-effector link ("left_gripper", default, or "left_hand").
+    tip: Option<String>,
     joint_limits: Option<Vec<Vec<f64>>>,
     home: Vec<f64>,
     /// Std of Gaussian observation noise per coordinate (metres).
@@ -242,9 +245,25 @@ impl Scenario {
                 }
                 Robot::Planar(PlanarArm { links, limits })
             }
+            "baxter" => {
+                if f.robot.links.is_some() || f.robot.joint_limits.is_some() {
+                    problems.push("robot.links / robot.joint_limits: not for kind = \"baxter\" (its chain and limits come from sim/robots/baxter_left_arm.json)".into());
+                }
+                let tip = f.robot.tip.as_deref().unwrap_or("left_gripper");
+                match BaxterArm::left_arm(tip) {
+                    Ok(a) => Robot::Baxter(a),
+                    Err(e) => {
+                        problems.push(format!("robot.tip = {tip:?}: {e}"));
+                        return Err(ScenarioError::Invalid {
+                            path: path.into(),
+                            problems,
+                        });
+                    }
+                }
+            }
             other => {
                 problems.push(format!(
-                    "robot.kind = \"{other}\": unknown robot kind (known: \"planar\")"
+                    "robot.kind = \"{other}\": unknown robot kind (known: \"planar\", \"baxter\")"
                 ));
                 return Err(ScenarioError::Invalid {
                     path: path.into(),
@@ -274,7 +293,11 @@ impl Scenario {
                 f.robot.noise_m
             ));
         }
-        let max_velocity = f.robot.max_velocity.clone().unwrap_or_else(|| vec![1.0; m]);
+        let max_velocity = f.robot.max_velocity.clone().unwrap_or_else(|| {
+            robot
+                .velocity_limits()
+                .map_or_else(|| vec![1.0; m], |v| v.to_vec())
+        });
         if max_velocity.len() != m {
             problems.push(format!(
                 "robot.max_velocity has {} values, the robot has {m} joints",

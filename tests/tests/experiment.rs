@@ -373,3 +373,45 @@ fn oarbf_branches_share_one_network() {
         assert_eq!(x["curve_oarbf_ik_m"].as_array().unwrap().len(), 10);
     }
 }
+
+/// Baxter's left arm in the sim (thesis 3.6): the scenario loads (FK from
+/// the published chain, every goal reachable), the runner learns it, and
+/// the error falls from tens of millimetres to a few within 4 epochs of
+/// 1000 samples (with eta = 0.5; README "Baxter" has the thesis's 0.0725).
+#[test]
+fn baxter_learns_to_reach_in_the_sim() {
+    let dir = TempDir::new("baxter");
+    let (table, r) = experiment(
+        "sim/scenarios/baxter-interest-eta0.5.toml",
+        "interest",
+        "2",
+        "4",
+        &dir.path().join("b.json"),
+    );
+    assert!(table.contains("41 training / 93 test goals"), "{table}");
+    assert_eq!(r["samples"], 2 * 4 * 1000);
+    let curve = r["signals"]["interest"]["curve_val_rmse_m"]
+        .as_array()
+        .unwrap();
+    let (first, last) = (curve[0].as_f64().unwrap(), curve[3].as_f64().unwrap());
+    assert!(first > 0.02 && last < 0.01, "{first} -> {last} m");
+    // The demonstration scenario loads with its three demo goals.
+    let out = sim(&["check", "--scenario", "sim/scenarios/baxter-demo.toml"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // A Baxter scenario may not redefine the chain's limits.
+    let bad = dir.path().join("bad.toml");
+    let text = std::fs::read_to_string(workspace().join("sim/scenarios/baxter-interest.toml"))
+        .unwrap()
+        .replace(
+            "tip = \"left_gripper\"",
+            "tip = \"left_gripper\"\njoint_limits = [[0, 1]]",
+        );
+    std::fs::write(&bad, text).unwrap();
+    let out = sim(&["check", "--scenario", bad.to_str().unwrap()]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("baxter_left_arm.json"));
+}

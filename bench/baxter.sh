@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Baxter in the sim (thesis 3.6 and 4.5), 20 runs each, with the thesis's
+# learning rate and with eta = 0.5. Writes bench/results/baxter-*.{txt,json}.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build -q --release -p babble-sim
+mkdir -p bench/results
+for s in baxter-interest baxter-interest-eta0.5; do
+  ./target/release/babble-sim experiment --scenario "sim/scenarios/$s.toml" --runs 20 --epochs 4 \
+    --quiet --json "bench/results/$s.json" | tee "bench/results/$s.txt"
+done
+for s in baxter-demo baxter-demo-eta0.5; do
+  ./target/release/babble-sim experiment --scenario "sim/scenarios/$s.toml" --runs 20 \
+    --quiet --json "bench/results/$s.json" | tee "bench/results/$s.txt"
+done
