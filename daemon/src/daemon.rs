@@ -60,7 +60,7 @@ pub struct Daemon {
     model: SharedModel,
     from_queries: Receiver<ToLoop>,
     verdicts: Sender<(u64, DemoVerdict)>,
-    _node: Node<ipc::Service>,
+    node: Node<ipc::Service>,
     status_pub: Publisher<ipc::Service, Status, ()>,
     status_ev: Notifier<ipc::Service>,
     last_status: Instant,
@@ -120,7 +120,7 @@ impl Daemon {
             model: w.model,
             from_queries: w.from_queries,
             verdicts: w.verdicts,
-            _node: node,
+            node,
             status_pub,
             status_ev,
             last_status: now - STATUS_EVERY,
@@ -229,6 +229,22 @@ impl Daemon {
             }
         }
         Ok(())
+    }
+
+    /// Removes the IPC resources (shared memory, node files) that dead
+    /// processes left behind, e.g. a robot side killed with SIGKILL;
+    /// called when the robot goes silent. (iceoryx2 does the same for every
+    /// new node at start-up.)
+    pub fn cleanup_dead_peers(&self) {
+        let s = self.node.try_cleanup_dead_nodes();
+        if s.cleanups > 0 || s.failed_cleanups > 0 {
+            tracing::info!(
+                cleaned = s.cleanups,
+                failed = s.failed_cleanups,
+                "removed the IPC resources of {} dead process node(s)",
+                s.cleanups
+            );
+        }
     }
 
     /// The next command for the robot, through the safety layer: the

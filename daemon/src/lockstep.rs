@@ -58,6 +58,7 @@ pub fn run(
                         .into();
                 tracing::warn!("{}", d.reason);
                 d.publish_status(d.mode());
+                d.cleanup_dead_peers();
             }
             link.send(seq, mode, &q)?;
         };

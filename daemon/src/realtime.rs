@@ -367,6 +367,7 @@ pub fn learn(d: &mut Daemon, sh: &Shared) -> Result<()> {
         if !connected && d.reason.is_empty() {
             d.reason = "robot silent: no state for 0.5 s; holding (no commands sent)".into();
             tracing::warn!("{}", d.reason);
+            d.cleanup_dead_peers();
         } else if connected && !d.reason.is_empty() {
             tracing::info!("robot answers again; resuming");
             d.reason.clear();

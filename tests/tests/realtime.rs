@@ -89,6 +89,7 @@ fn a_killed_robot_means_hold_and_a_restarted_one_resumes() {
         )
     };
     let mut robot = sim();
+    let log = dir.path().join("daemon.log");
     let d = Proc(
         Command::new(bin("babbled", "babbled"))
             .args([
@@ -102,8 +103,8 @@ fn a_killed_robot_means_hold_and_a_restarted_one_resumes() {
             ])
             .arg(dir.path().join("state"))
             .current_dir(workspace())
-            .env("RUST_LOG", "warn")
-            .stderr(Stdio::null())
+            .env("RUST_LOG", "info")
+            .stderr(std::fs::File::create(&log).unwrap())
             .spawn()
             .unwrap(),
     );
@@ -127,6 +128,12 @@ fn a_killed_robot_means_hold_and_a_restarted_one_resumes() {
     let still = c
         .status_where(Duration::from_secs(5), |s| s.mode == run_mode::HOLD)
         .unwrap();
+    // The dead sim's shared memory and node files were removed at once.
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(
+        text.contains("removed the IPC resources of") && text.contains("dead process node"),
+        "{text}"
+    );
     assert!(
         still.samples <= h.samples + 1,
         "learning went on without a robot"
