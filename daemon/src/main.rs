@@ -434,6 +434,7 @@ fn run(
             dwell_s: args.dwell_s,
             settle_timeout_s: 2.0,
             silence_s: 0.5,
+            min_motion_s: sc.motion_time_s,
             stall_after,
         };
         let outbox = {

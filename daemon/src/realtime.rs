@@ -47,6 +47,8 @@ pub struct RtConfig {
     pub settle_timeout_s: f64,
     /// No state for this long: the robot is lost; hold (s).
     pub silence_s: f64,
+    /// Every motion to a new target takes at least this long (s).
+    pub min_motion_s: f64,
     /// Fault injection for the watchdog test: the loop stops cycling (no
     /// ticks, no commands) this long after it starts.
     pub stall_after: Option<Duration>,
@@ -112,7 +114,8 @@ struct Trajectory {
     mode: u32,
 }
 
-fn plan(from: &[f64], to: &Target, v: &[f64], now: u64, period_ns: u64) -> Trajectory {
+/// `min_ns`: the shortest motion (scenario `robot.motion_time_s`).
+fn plan(from: &[f64], to: &Target, v: &[f64], now: u64, period_ns: u64, min_ns: u64) -> Trajectory {
     let n = from.len();
     let mut q0 = [0.0; 16];
     let mut q1 = [0.0; 16];
@@ -125,7 +128,7 @@ fn plan(from: &[f64], to: &Target, v: &[f64], now: u64, period_ns: u64) -> Traje
         q0,
         q1,
         t0: now,
-        duration_ns: ((t * 1e9) as u64).max(period_ns),
+        duration_ns: ((t * 1e9) as u64).max(period_ns).max(min_ns),
         mode: to.mode,
     }
 }
@@ -184,6 +187,7 @@ pub fn control_loop(
     let period_ns = (1e9 / cfg.rate_hz) as u64;
     let silence_ns = (cfg.silence_s * 1e9) as u64;
     let dwell_ns = (cfg.dwell_s * 1e9) as u64;
+    let min_motion_ns = (cfg.min_motion_s * 1e9) as u64;
     let settle_timeout_ns = (cfg.settle_timeout_s * 1e9) as u64;
     let warmup_ticks = (cfg.rate_hz as u64).max(10);
     let mut seq = 0u64;
@@ -274,7 +278,14 @@ pub fn control_loop(
                 pending = sh.to_loop.pop();
             }
             if let Some(t) = pending.take() {
-                traj = Some(plan(st.q.as_slice(), &t, &cfg.max_velocity, now, period_ns));
+                traj = Some(plan(
+                    st.q.as_slice(),
+                    &t,
+                    &cfg.max_velocity,
+                    now,
+                    period_ns,
+                    min_motion_ns,
+                ));
                 last_sent[..n].copy_from_slice(st.q.as_slice());
                 settled_since = None;
             }
@@ -435,5 +446,57 @@ pub fn first_observation(sh: &Shared, timeout: Duration) -> Result<Obs> {
             ));
         }
         std::thread::park_timeout(Duration::from_millis(20));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn target(q: &[f64]) -> Target {
+        Target {
+            q: Joints::from_slice(q),
+            mode: mode::SAMPLE,
+        }
+    }
+
+    #[test]
+    fn a_plan_respects_velocity_limits_and_the_shortest_motion_time() {
+        let ms = 1_000_000u64;
+        // 0.3 rad at 1 rad/s: quintic peak velocity 1.875 x mean -> 0.5625 s.
+        let t = plan(
+            &[0.0, 0.0],
+            &target(&[0.3, -0.1]),
+            &[1.0, 1.0],
+            0,
+            10 * ms,
+            0,
+        );
+        assert_eq!(t.duration_ns, 562_500_000);
+        // The peak set-point step stays within v * period.
+        let mut prev = 0.0f64;
+        let mut max_step = 0.0f64;
+        for k in 1..=57 {
+            let s = quintic((k * 10 * ms) as f64 / t.duration_ns as f64);
+            let q = 0.3 * s;
+            max_step = max_step.max(q - prev);
+            prev = q;
+        }
+        assert!(max_step <= 1.0 * 0.010 + 1e-12, "{max_step}");
+        // A 3 s motion time (thesis Baxter) stretches short moves only.
+        let t = plan(
+            &[0.0, 0.0],
+            &target(&[0.3, -0.1]),
+            &[1.0, 1.0],
+            0,
+            10 * ms,
+            3000 * ms,
+        );
+        assert_eq!(t.duration_ns, 3000 * ms);
+        let t = plan(&[0.0], &target(&[3.0]), &[1.0], 0, 10 * ms, 3000 * ms);
+        assert_eq!(t.duration_ns, 5_625_000_000);
+        // Never shorter than one period.
+        let t = plan(&[0.0], &target(&[0.0]), &[1.0], 0, 10 * ms, 0);
+        assert_eq!(t.duration_ns, 10 * ms);
     }
 }

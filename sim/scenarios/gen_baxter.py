@@ -61,6 +61,7 @@ tip = "left_gripper"             # end effector: the electric gripper's endpoint
 home = {HOME}   # radians (thesis 5.6)
 noise_m = 0.0029                 # observation noise std per coordinate (m): 5 mm RMS in 3-D
 workspace = [[-0.2, 1.3], [-0.8, 1.4], [-0.7, 1.4]]   # accepted goal/observation bounds (m)
+# motion_time_s = 3.0            # real time: the thesis's ~3 s MoveIt motion per sample
 """
 
 

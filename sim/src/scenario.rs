@@ -118,6 +118,10 @@ struct RobotSection {
     noise_m: f64,
     /// Joint velocity limits (rad/s), one per joint; default 1.0 each.
     max_velocity: Option<Vec<f64>>,
+    /// Real time: every motion to a new target takes at least this long
+    /// (s); the thesis's Baxter took ~3 s per sample through MoveIt.
+    #[serde(default)]
+    motion_time_s: f64,
     /// Axis-aligned workspace bounds (m), one [low, high] per coordinate;
     /// default ± the arm's reach.
     workspace: Option<Vec<Vec<f64>>>,
@@ -163,6 +167,9 @@ pub struct Scenario {
     pub noise_m: f64,
     /// Joint velocity limits (rad/s).
     pub max_velocity: Vec<f64>,
+    /// Shortest motion to a new target in real time (s); 0: as fast as
+    /// the velocity limits allow. Lockstep ignores it.
+    pub motion_time_s: f64,
     /// Workspace bounds (m): goals and queries outside are refused.
     pub workspace: Vec<[f64; 2]>,
     pub train: Vec<Vec<f64>>,
@@ -310,6 +317,12 @@ impl Scenario {
         {
             problems.push(format!(
                 "robot.max_velocity[{i}] = {v}: must be a finite number > 0 rad/s"
+            ));
+        }
+        if !(f.robot.motion_time_s >= 0.0 && f.robot.motion_time_s <= 600.0) {
+            problems.push(format!(
+                "robot.motion_time_s = {}: must lie in [0, 600] seconds",
+                f.robot.motion_time_s
             ));
         }
         let reach = robot.max_reach();
@@ -512,6 +525,7 @@ impl Scenario {
             x_home,
             noise_m: f.robot.noise_m,
             max_velocity,
+            motion_time_s: f.robot.motion_time_s,
             workspace,
             train,
             test: f.goals.test,
