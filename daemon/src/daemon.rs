@@ -206,6 +206,26 @@ impl Daemon {
         while let Ok(msg) = self.from_queries.try_recv() {
             match msg {
                 ToLoop::Demo { id, goal } => {
+                    // A demo may add a goal: keep G within its cap, counting
+                    // the demonstrations already waiting for their try.
+                    if self.sess.gb.goals().len() + self.sess.pending_demos()
+                        >= babble::babbling::MAX_GOALS
+                    {
+                        let _ = self.verdicts.send((
+                            id,
+                            demo_verdict(
+                                verdict::REJECTED,
+                                f64::NAN,
+                                0.0,
+                                0.0,
+                                &format!(
+                                    "the goal set is full ({} goals); remove goals (babblectl goals remove) before demonstrating more",
+                                    babble::babbling::MAX_GOALS
+                                ),
+                            ),
+                        ));
+                        continue;
+                    }
                     self.store.log(&Record::Demo {
                         id,
                         goal: goal.clone(),

@@ -99,6 +99,11 @@ impl Session {
         self.at_safe_point() && self.demos.is_empty() && self.current_demo.is_none()
     }
 
+    /// Demonstrations queued or under way.
+    pub fn pending_demos(&self) -> usize {
+        self.demos.len() + usize::from(self.current_demo.is_some())
+    }
+
     /// The last command handed out by `next_command` (rad).
     pub fn last_command(&self) -> &[f64] {
         &self.command

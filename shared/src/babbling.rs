@@ -68,6 +68,9 @@ struct Sample {
     w: f64,
 }
 
+/// Largest goal set G: added and demonstrated goals are refused beyond it.
+pub const MAX_GOALS: usize = 1000;
+
 /// The whole learner state; serializable (see [`crate::persist`]).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct GoalBabbling {
@@ -263,6 +266,7 @@ impl GoalBabbling {
     }
     /// Adds a training goal (metres); returns its index.
     pub fn add_goal(&mut self, x: &[f64]) -> Result<usize, BabbleError> {
+        self.check_room()?;
         if x.len() != self.llm.input_dim() || x.iter().any(|v| !v.is_finite()) {
             return Err(BabbleError::Setup(format!(
                 "goal {x:?}: expected {} finite coordinates",
@@ -331,7 +335,19 @@ impl GoalBabbling {
     /// G_train when the extrinsic scheme is off) and may start the extrinsic
     /// phase; a known one changes nothing. Check workspace bounds first
     /// ([`crate::strategy::check_demo`]).
+    /// Refuses to grow G beyond [`MAX_GOALS`] (every goal costs a
+    /// validation try on the robot at each epoch end).
+    fn check_room(&self) -> Result<(), BabbleError> {
+        if self.goals.len() >= MAX_GOALS {
+            return Err(BabbleError::Setup(format!(
+                "the goal set is full ({MAX_GOALS} goals, each one tried on the robot at every epoch end); remove goals before adding more"
+            )));
+        }
+        Ok(())
+    }
+
     pub fn judge_demo(&mut self, goal: &[f64], error_m: f64) -> Result<DemoVerdict, BabbleError> {
+        self.check_room()?;
         crate::strategy::check_demo(goal, self.llm.input_dim(), None)
             .map_err(BabbleError::Setup)?;
         if !(error_m >= 0.0 && error_m.is_finite()) {
@@ -727,6 +743,23 @@ mod tests {
             assert!(*gb.llm() == before, "evaluations must not train");
         }
         assert_eq!(gb.samples(), 6 * steps as u64);
+    }
+
+    #[test]
+    fn the_goal_set_is_capped() {
+        let mut gb = setup(Signal::Interest, false);
+        let mut k = 0;
+        while gb.goals().len() < MAX_GOALS {
+            gb.add_goal(&[0.3 + 1e-4 * k as f64, 0.3]).unwrap();
+            k += 1;
+        }
+        let e = gb.add_goal(&[0.9, 0.9]).unwrap_err().to_string();
+        assert!(e.contains("full") && e.contains("remove goals"), "{e}");
+        assert!(gb.judge_demo(&[0.9, 0.9], 0.5).is_err());
+        assert_eq!(gb.goals().len(), MAX_GOALS);
+        // Room again after a removal.
+        gb.remove_goal(0).unwrap();
+        gb.add_goal(&[0.9, 0.9]).unwrap();
     }
 
     #[test]

@@ -347,6 +347,13 @@ impl Scenario {
         if f.goals.train.is_empty() {
             problems.push("goals.train = []: at least one training goal is needed".into());
         }
+        if f.goals.train.len() >= babble::babbling::MAX_GOALS {
+            problems.push(format!(
+                "goals.train has {} goals: at most {} (x_home included)",
+                f.goals.train.len(),
+                babble::babbling::MAX_GOALS - 1
+            ));
+        }
         if !problems.is_empty() {
             return Err(ScenarioError::Invalid {
                 path: path.into(),
