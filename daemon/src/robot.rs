@@ -32,6 +32,7 @@ pub struct RobotLink {
     workspace: Vec<[f64; 2]>,
     refused: u64,
     estop_reports: u64,
+    order: StampOrder,
     /// The last `drain` received at least one valid state.
     fresh: bool,
     pub latest: Option<State>,
@@ -88,6 +89,7 @@ impl RobotLink {
             workspace: workspace.to_vec(),
             refused: 0,
             estop_reports: 0,
+            order: StampOrder::default(),
             fresh: false,
             latest: None,
         })
@@ -131,10 +133,13 @@ impl RobotLink {
                 Ok(Valid::State {
                     seq: s,
                     flags: f,
+                    stamp_ns,
                     q: Some(q),
                     x: Some(x),
-                    ..
                 }) => {
+                    if !self.order.accept(stamp_ns) {
+                        continue; // older than or equal to one already taken
+                    }
                     let st = State {
                         seq: s,
                         flags: f,
@@ -283,4 +288,72 @@ pub fn outbox(
         }
     }
     Ok(())
+}
+
+/// Out-of-order and duplicate robot states: a state is taken only if its
+/// time stamp is newer than the last one taken. Ten stale states in a row
+/// mean the robot side restarted with a different clock: its new clock is
+/// accepted (and said so) rather than holding forever.
+#[derive(Debug, Default)]
+pub struct StampOrder {
+    last_ns: Option<u64>,
+    stale_run: u32,
+    stale_total: u64,
+}
+
+impl StampOrder {
+    const RESTART_AFTER: u32 = 10;
+
+    pub fn accept(&mut self, stamp_ns: u64) -> bool {
+        if let Some(last) = self.last_ns {
+            if stamp_ns <= last {
+                self.stale_run += 1;
+                self.stale_total += 1;
+                if self.stale_run < Self::RESTART_AFTER {
+                    let n = self.stale_total;
+                    if n <= 10 || n.is_power_of_two() {
+                        tracing::warn!(
+                            stale = n,
+                            "ignored an out-of-order or duplicate robot state (stamp {stamp_ns} ns, last {last} ns)"
+                        );
+                    }
+                    return false;
+                }
+                tracing::warn!(
+                    "{} robot states in a row older than {last} ns: the robot side restarted with another clock; following it",
+                    Self::RESTART_AFTER
+                );
+            }
+        }
+        self.stale_run = 0;
+        self.last_ns = Some(stamp_ns);
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::StampOrder;
+
+    #[test]
+    fn newer_states_pass_older_and_duplicates_do_not() {
+        let mut o = StampOrder::default();
+        assert!(o.accept(100));
+        assert!(o.accept(200));
+        assert!(!o.accept(200), "duplicate");
+        assert!(!o.accept(150), "out of order");
+        assert!(o.accept(201));
+    }
+
+    #[test]
+    fn a_restarted_clock_is_followed_after_ten_stale_states() {
+        let mut o = StampOrder::default();
+        assert!(o.accept(1_000_000));
+        for t in 1..10 {
+            assert!(!o.accept(t), "{t}");
+        }
+        assert!(o.accept(10), "the tenth in a row is taken");
+        assert!(o.accept(11));
+        assert!(!o.accept(5));
+    }
 }
