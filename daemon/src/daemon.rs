@@ -132,7 +132,9 @@ impl Daemon {
     pub fn mode(&self) -> u32 {
         if self.paused {
             run_mode::PAUSED
-        } else if self.safety_fault.is_some() || !self.stats.robot_connected.load(Ordering::Relaxed)
+        } else if self.safety_fault.is_some()
+            || !self.stats.robot_connected.load(Ordering::Relaxed)
+            || self.stats.robot_estop.load(Ordering::Relaxed)
         {
             run_mode::HOLD
         } else if matches!(self.sess.gb.strategy().mode(), Mode::Extrinsic(_)) {
@@ -169,7 +171,7 @@ impl Daemon {
             },
             overruns: st.overruns(),
             ticks: st.ticks(),
-            reason: Text::new(&self.reason),
+            reason: Text::new(self.safety_fault.as_deref().unwrap_or(&self.reason)),
             last_demo: Text::new(&self.last_demo),
             strategy_event: Text::new(&self.strategy_event),
         };
@@ -305,7 +307,6 @@ impl Daemon {
             Err(e) => {
                 let why = format!("safety: {e}");
                 tracing::error!("{why}");
-                self.reason = why.clone();
                 self.safety_fault = Some(why);
                 self.unsent = Some((raw, m));
                 self.publish_status(self.mode());
@@ -346,9 +347,7 @@ impl Daemon {
             }
             Control::Resume => {
                 self.paused = false;
-                if self.safety_fault.take().is_some() {
-                    self.reason.clear();
-                }
+                self.safety_fault = None;
                 tracing::info!("resumed by a client");
                 control_answer(answer::OK, "resumed", &[])
             }

@@ -4,6 +4,7 @@
 use crate::daemon::Daemon;
 use crate::robot::RobotLink;
 use anyhow::Result;
+use babble::protocol::flags;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -45,7 +46,28 @@ pub fn run(
         link.send(seq, mode, &q)?;
         let st = loop {
             if let Some(st) = link.wait_for(seq, Duration::from_secs(1), SPIN)? {
-                break st;
+                if st.flags & (flags::ESTOP | flags::DISABLED) == 0 {
+                    if d.stats.robot_estop.swap(false, Ordering::Relaxed) {
+                        tracing::info!("robot enabled again; resuming");
+                        d.reason.clear();
+                    }
+                    break st;
+                }
+                // Not executed: hold, and ask again until released.
+                if !d.stats.robot_estop.swap(true, Ordering::Relaxed) {
+                    d.reason = crate::realtime::ESTOP_REASON.into();
+                    tracing::warn!("{}", d.reason);
+                    d.publish_status(d.mode());
+                }
+                d.tick();
+                d.stats.beat_loop();
+                d.stats.beat_learner();
+                if stop.load(Ordering::Relaxed) {
+                    return Ok(());
+                }
+                std::thread::sleep(Duration::from_millis(50));
+                link.send(seq, mode, &q)?;
+                continue;
             }
             if stop.load(Ordering::Relaxed) {
                 return Ok(());

@@ -15,6 +15,9 @@ pub struct LoopStats {
     /// Allocations by the loop thread after its warm-up (must stay 0).
     pub allocations_after_warmup: AtomicU64,
     pub robot_connected: AtomicBool,
+    /// The robot reports an e-stop or a disabled state (flags::ESTOP,
+    /// flags::DISABLED): nothing is commanded.
+    pub robot_estop: AtomicBool,
     /// The loop runs with SCHED_FIFO.
     pub realtime_scheduling: AtomicBool,
     /// Heartbeats for the service watchdog: bumped on every cycle of the

@@ -24,7 +24,7 @@ use crate::robot::RobotLink;
 use crate::safety;
 use anyhow::{anyhow, Result};
 use babble::protocol::validate::{Joints, Pos};
-use babble::protocol::{mode, JointCommand};
+use babble::protocol::{flags, mode, JointCommand};
 use crossbeam::queue::ArrayQueue;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -273,6 +273,21 @@ pub fn control_loop(
             continue; // hold: send nothing
         }
         sh.stats.robot_connected.store(true, Ordering::Relaxed);
+        let enabled = st.flags & (flags::ESTOP | flags::DISABLED) == 0;
+        if !enabled {
+            if !sh.stats.robot_estop.swap(true, Ordering::Relaxed) {
+                // Abort the motion; re-planned from the measured posture
+                // once the robot is enabled again.
+                if let Some(t) = traj.take() {
+                    pending = Some(Target {
+                        q: Joints::from_slice(&t.q1[..n]),
+                        mode: t.mode,
+                    });
+                }
+            }
+            continue; // hold: send nothing
+        }
+        sh.stats.robot_estop.store(false, Ordering::Relaxed);
         if traj.is_none() {
             if pending.is_none() {
                 pending = sh.to_loop.pop();
@@ -364,6 +379,9 @@ pub fn stall(stop: &AtomicBool) {
     }
 }
 
+pub const ESTOP_REASON: &str =
+    "robot reports e-stop or disabled: holding (no commands sent) until it is released";
+
 /// The learner side of real-time mode (runs on the daemon's main thread).
 pub fn learn(d: &mut Daemon, sh: &Shared) -> Result<()> {
     let mut outstanding = false;
@@ -375,12 +393,16 @@ pub fn learn(d: &mut Daemon, sh: &Shared) -> Result<()> {
         sh.stats.beat_learner();
         // Before publishing: a hold status must carry its reason.
         let connected = sh.stats.robot_connected.load(Ordering::Relaxed);
+        let estop = sh.stats.robot_estop.load(Ordering::Relaxed);
         if !connected && d.reason.is_empty() {
             d.reason = "robot silent: no state for 0.5 s; holding (no commands sent)".into();
             tracing::warn!("{}", d.reason);
             d.cleanup_dead_peers();
-        } else if connected && !d.reason.is_empty() {
-            tracing::info!("robot answers again; resuming");
+        } else if connected && estop && d.reason.is_empty() {
+            d.reason = ESTOP_REASON.into();
+            tracing::warn!("{}", d.reason);
+        } else if connected && !estop && !d.reason.is_empty() {
+            tracing::info!("robot answers again and is enabled; resuming");
             d.reason.clear();
         }
         d.tick();

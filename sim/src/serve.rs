@@ -88,6 +88,15 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
     // Commands received, by mode (sample, exploit, trajectory, other).
     let mut received = [0u64; 4];
     let mut last_published = Instant::now();
+    // A simulated e-stop: SIGUSR1 engages it, SIGUSR2 releases it. While
+    // engaged the arm ignores commands and holds; states carry flags::ESTOP.
+    let (estop_on, estop_off) = (
+        std::sync::Arc::new(AtomicBool::new(false)),
+        std::sync::Arc::new(AtomicBool::new(false)),
+    );
+    signal_hook::flag::register(signal_hook::consts::SIGUSR1, estop_on.clone())?;
+    signal_hook::flag::register(signal_hook::consts::SIGUSR2, estop_off.clone())?;
+    let estop = std::cell::Cell::new(false);
     // One state: measured joints and the observed (noisy) end-effector position.
     let mut publish = |seq: u64, q: &[f64]| -> Result<()> {
         sc.robot.fk(q, &mut x);
@@ -98,7 +107,9 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
         }
         let st = RobotState::new(
             seq,
-            flags::JOINTS_VALID | flags::POSITION_VALID,
+            flags::JOINTS_VALID
+                | flags::POSITION_VALID
+                | if estop.get() { flags::ESTOP } else { 0 },
             q,
             &x,
             monotonic_ns(),
@@ -124,6 +135,14 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
         sc.name, opt.prefix
     ));
     while !stop.load(Ordering::Relaxed) {
+        if estop_on.swap(false, Ordering::Relaxed) && !estop.get() {
+            tracing::warn!("e-stop engaged (SIGUSR1): ignoring commands, holding");
+            estop.set(true);
+        }
+        if estop_off.swap(false, Ordering::Relaxed) && estop.get() {
+            tracing::warn!("e-stop released (SIGUSR2)");
+            estop.set(false);
+        }
         if let Some(d) = &demos {
             d.poll()?;
         }
@@ -180,7 +199,7 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
                     None
                 }
             };
-            if let Some(target) = target {
+            if let Some(target) = target.filter(|_| !estop.get()) {
                 if opt.lockstep {
                     q.copy_from_slice(target.as_slice());
                 } else {
