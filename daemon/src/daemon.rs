@@ -282,7 +282,7 @@ impl Daemon {
                 let (q, m) = self.sess.next_command();
                 let mut q = q.to_vec();
                 if let Some(f) = self.fault_injection {
-                    f.apply(&mut q, self.sess.gb.samples());
+                    f.apply(&mut q, self.sess.gb.samples(), &self.joint_limits);
                 }
                 (q, m)
             }
@@ -557,6 +557,9 @@ impl Daemon {
 pub enum LearnerFault {
     /// Every command scaled by 1000 (far beyond the joint limits).
     Explode,
+    /// Joint 1 of every command 0.2 rad beyond its upper limit (what
+    /// exploration near a limit produces).
+    Beyond,
     /// A NaN in joint 0 once the learner has taken this many samples.
     NanAfter(u64),
 }
@@ -565,16 +568,20 @@ impl LearnerFault {
     pub fn parse(s: &str) -> Result<LearnerFault> {
         match s.split_once(':') {
             None if s == "explode" => Ok(LearnerFault::Explode),
+            None if s == "beyond" => Ok(LearnerFault::Beyond),
             Some(("nan", n)) => n
                 .parse()
                 .map(LearnerFault::NanAfter)
                 .map_err(|_| anyhow!("--fault-learner nan:N needs a sample count, got {n:?}")),
-            _ => Err(anyhow!("--fault-learner {s:?}: expected explode or nan:N")),
+            _ => Err(anyhow!(
+                "--fault-learner {s:?}: expected explode, beyond or nan:N"
+            )),
         }
     }
 
-    fn apply(self, q: &mut [f64], samples: u64) {
+    fn apply(self, q: &mut [f64], samples: u64, limits: &[[f64; 2]]) {
         match self {
+            LearnerFault::Beyond => q[1] = limits[1][1] + 0.2,
             LearnerFault::Explode => q.iter_mut().for_each(|v| *v *= 1e3),
             LearnerFault::NanAfter(n) if samples >= n => q[0] = f64::NAN,
             LearnerFault::NanAfter(_) => {}

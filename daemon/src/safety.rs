@@ -15,11 +15,20 @@ pub enum SafetyFault {
     NonFinite { joint: usize, value: f64 },
     #[error("the learner produced a command for {got} joints, the robot has {want}; holding")]
     Count { got: usize, want: usize },
+    #[error("the learner's command for joint {joint} ({value:.3} rad) lies far beyond its limits [{lo:.3}, {hi:.3}] (more than the joint's whole range): the learner is broken, holding — nothing was sent")]
+    FarBeyond {
+        joint: usize,
+        value: f64,
+        lo: f64,
+        hi: f64,
+    },
 }
 
 /// Clamps `q` into `limits` in place. Errors (and changes nothing) if any
-/// value is not finite or the count is wrong; otherwise returns how many
-/// joints were clamped.
+/// value is not finite, lies beyond a limit by more than the joint's whole
+/// range (no exploration noise does that: the learner is broken), or the
+/// count is wrong; otherwise returns how many joints were clamped
+/// (exploration near a limit overshoots it routinely).
 pub fn clamp_to_limits(q: &mut [f64], limits: &[[f64; 2]]) -> Result<u32, SafetyFault> {
     if q.len() != limits.len() {
         return Err(SafetyFault::Count {
@@ -32,6 +41,17 @@ pub fn clamp_to_limits(q: &mut [f64], limits: &[[f64; 2]]) -> Result<u32, Safety
             joint,
             value: q[joint],
         });
+    }
+    for (joint, (v, [lo, hi])) in q.iter().zip(limits).enumerate() {
+        let range = hi - lo;
+        if *v < lo - range || *v > hi + range {
+            return Err(SafetyFault::FarBeyond {
+                joint,
+                value: *v,
+                lo: *lo,
+                hi: *hi,
+            });
+        }
     }
     let mut clamped = 0;
     for (v, [lo, hi]) in q.iter_mut().zip(limits) {
@@ -71,12 +91,21 @@ mod tests {
         let mut q = [0.3, 1.0, -0.5];
         assert_eq!(clamp_to_limits(&mut q, &L), Ok(0));
         assert_eq!(q, [0.3, 1.0, -0.5]);
-        let mut q = [1e6, -3.0, 0.2];
+        let mut q = [2.9, -1.5, 0.2];
         assert_eq!(clamp_to_limits(&mut q, &L), Ok(2));
         assert_eq!(q, [1.0, 0.0, 0.2]);
-        let mut q = [f64::MAX, f64::MIN, -0.0];
-        assert_eq!(clamp_to_limits(&mut q, &L), Ok(2));
-        assert_eq!(q, [1.0, 0.0, -0.0]);
+        // Beyond by more than the range: refused, nothing changed.
+        for bad in [
+            [3.1, 0.0, 0.0],
+            [0.0, -2.01, 0.0],
+            [1e6, 0.0, 0.0],
+            [0.0, 0.0, f64::MIN],
+        ] {
+            let mut q = bad;
+            let e = clamp_to_limits(&mut q, &L).unwrap_err();
+            assert!(matches!(e, SafetyFault::FarBeyond { .. }), "{bad:?}");
+            assert_eq!(q, bad);
+        }
     }
 
     #[test]
@@ -117,7 +146,12 @@ mod tests {
                         proptest::prop_assert!(v >= lo && v <= hi);
                     }
                 }
-                Err(_) => proptest::prop_assert!(raw.iter().any(|v| !v.is_finite())),
+                Err(_) => {
+                    let broken = raw.iter().zip(&L).any(|(v, [lo, hi])| {
+                        !v.is_finite() || *v < lo - (hi - lo) || *v > hi + (hi - lo)
+                    });
+                    proptest::prop_assert!(broken, "refused {:?}", raw);
+                }
             }
         }
     }

@@ -1,5 +1,6 @@
 //! The safety layer between the learner and the robot, with a broken
-//! learner (hidden `--fault-learner`: commands ×1000, or a NaN): real
+//! learner (hidden `--fault-learner`: a joint just beyond its limit,
+//! commands ×1000, or a NaN): real
 //! babbled and babble-sim processes. The sim validates every command it
 //! receives on its own and counts refusals (out-of-limit or non-finite
 //! commands) in its closing log line, so `refused=0` there means no unsafe
@@ -74,9 +75,9 @@ fn within_limits(j: &Value) {
 }
 
 #[test]
-fn exploding_learner_output_is_clamped_into_the_limits_lockstep() {
-    let dir = TempDir::new("safety-explode");
-    let prefix = unique_prefix("safety-explode");
+fn commands_beyond_a_limit_are_clamped_into_it_lockstep() {
+    let dir = TempDir::new("safety-beyond");
+    let prefix = unique_prefix("safety-beyond");
     let log = dir.path().join("sim.log");
     let s = sim(&prefix, true, &log);
     let st = daemon(
@@ -87,7 +88,7 @@ fn exploding_learner_output_is_clamped_into_the_limits_lockstep() {
             "--max-epochs",
             "2",
             "--fault-learner",
-            "explode",
+            "beyond",
         ],
     )
     .status()
@@ -103,8 +104,39 @@ fn exploding_learner_output_is_clamped_into_the_limits_lockstep() {
     let j: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("status.json")).unwrap())
             .unwrap();
-    assert!(j["safety_clamped"].as_u64().unwrap() > 200, "{j}");
+    // One clamped joint per learner command: all the sim received but the
+    // start-up handshake (the home posture, sent before the learner runs).
+    let clamped = j["safety_clamped"].as_u64().unwrap();
+    assert!(
+        clamped + 3 >= received && clamped < received,
+        "{clamped} of {received}: {j}"
+    );
     within_limits(&j);
+}
+
+#[test]
+fn exploding_learner_output_means_hold_and_nothing_sent_lockstep() {
+    let dir = TempDir::new("safety-explode");
+    let prefix = unique_prefix("safety-explode");
+    let log = dir.path().join("sim.log");
+    let s = sim(&prefix, true, &log);
+    let d = Proc(
+        daemon(&prefix, &dir, &["--lockstep", "--fault-learner", "explode"])
+            .spawn()
+            .unwrap(),
+    );
+    let c = Client::new(&prefix);
+    let held = c
+        .status_where(Duration::from_secs(30), |s| s.mode == run_mode::HOLD)
+        .expect("no hold after an exploding command");
+    let reason = held.reason.as_string();
+    assert!(reason.contains("far beyond its limits"), "{reason}");
+    assert_eq!(held.samples, 0);
+    assert!(d.terminate().success());
+    let (received, refused) = sim_counts(s, &log);
+    assert_eq!(refused, 0, "an out-of-limit command reached the robot");
+    // Only the start-up handshake (the home posture) reached the robot.
+    assert!(received <= 3, "{received} commands reached the robot");
 }
 
 #[test]
@@ -147,7 +179,7 @@ fn a_nan_from_the_learner_means_hold_and_nothing_sent() {
 }
 
 #[test]
-fn exploding_learner_output_is_clamped_in_real_time_too() {
+fn commands_beyond_a_limit_are_clamped_in_real_time_too() {
     let dir = TempDir::new("safety-rt");
     let prefix = unique_prefix("safety-rt");
     let log = dir.path().join("sim.log");
@@ -156,7 +188,7 @@ fn exploding_learner_output_is_clamped_in_real_time_too() {
         daemon(
             &prefix,
             &dir,
-            &["--rate-hz", "200", "--fault-learner", "explode"],
+            &["--rate-hz", "200", "--fault-learner", "beyond"],
         )
         .stdout(Stdio::null())
         .spawn()
