@@ -273,3 +273,41 @@ impl Drop for Proc {
 pub fn unique_prefix(tag: &str) -> String {
     format!("babble-test-{tag}-{}-{}", std::process::id(), unique())
 }
+
+/// `key=N` from a log line (tracing's field format), if present.
+pub fn log_field(line: &str, key: &str) -> Option<u64> {
+    let at = line.find(&format!(" {key}="))? + key.len() + 2;
+    line[at..]
+        .split(|c: char| !c.is_ascii_digit())
+        .next()?
+        .parse()
+        .ok()
+}
+
+/// What babble-sim counted, from its closing log line.
+#[derive(Debug, Clone, Copy)]
+pub struct SimCounts {
+    /// Commands received in mode SAMPLE.
+    pub samples: u64,
+    /// All commands received.
+    pub received: u64,
+    /// Commands it refused (non-finite, wrong size) or clamped (beyond a limit).
+    pub refused: u64,
+}
+
+/// Stops a babble-sim (SIGTERM, clean exit asserted) and reads its counts
+/// from its log file.
+pub fn stop_sim(sim: Proc, log: &Path) -> SimCounts {
+    assert!(sim.terminate().success());
+    let text = std::fs::read_to_string(log).unwrap();
+    let l = text
+        .lines()
+        .find(|l| l.contains("babble-sim stopping"))
+        .unwrap_or_else(|| panic!("no closing line in {text}"));
+    let f = |k: &str| log_field(l, k).unwrap_or_else(|| panic!("no {k}= in {l}"));
+    SimCounts {
+        samples: f("samples"),
+        received: f("samples") + f("exploit") + f("trajectory") + f("other"),
+        refused: f("refused"),
+    }
+}

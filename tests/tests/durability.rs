@@ -6,7 +6,7 @@
 //! snapshot file, byte for byte (bincode of the whole learner: prototypes,
 //! weights, goals, error statistics, interest, strategy, random streams).
 
-use babble_tests::{bin, unique_prefix, workspace, Proc, TempDir};
+use babble_tests::{bin, log_field, stop_sim, unique_prefix, workspace, Proc, TempDir};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Duration;
@@ -59,33 +59,13 @@ fn newest_snapshot(state: &Path) -> (PathBuf, Vec<u8>) {
     (p, b)
 }
 
-/// "samples=N" from the sim's closing line: commands received in mode SAMPLE.
-fn sim_samples(sim: Proc, log: &Path) -> u64 {
-    assert!(sim.terminate().success());
-    let text = std::fs::read_to_string(log).unwrap();
-    let line = text
-        .lines()
-        .find(|l| l.contains("babble-sim stopping"))
-        .unwrap_or_else(|| panic!("no closing line in {text}"));
-    field(line, "samples").unwrap()
-}
-
-fn field(line: &str, key: &str) -> Option<u64> {
-    let at = line.find(&format!(" {key}="))? + key.len() + 2;
-    line[at..]
-        .split(|c: char| !c.is_ascii_digit())
-        .next()?
-        .parse()
-        .ok()
-}
-
 /// `samples=` of the daemon's "resumed from" line.
 fn resumed_samples(log: &str) -> u64 {
     let l = log
         .lines()
         .find(|l| l.contains("resumed from"))
         .unwrap_or_else(|| panic!("no resume line in {log}"));
-    field(l, "samples").unwrap()
+    log_field(l, "samples").unwrap()
 }
 
 /// A reference: the uninterrupted run's final snapshot and sample commands.
@@ -95,7 +75,7 @@ fn reference(dir: &TempDir, epochs: u64) -> (Vec<u8>, u64) {
     let state = dir.path().join("ref-state");
     assert!(run_to_end(&prefix, &state, epochs, &dir.path().join("ref.log")).success());
     let (_, bytes) = newest_snapshot(&state);
-    (bytes, sim_samples(s, &dir.path().join("ref-sim.log")))
+    (bytes, stop_sim(s, &dir.path().join("ref-sim.log")).samples)
 }
 
 /// A tiny deterministic generator for the kill moments.
@@ -136,7 +116,7 @@ fn kill_9_at_20_random_moments_loses_nothing() {
         if i > 0 {
             let text = std::fs::read_to_string(&log).unwrap();
             if let Some(l) = text.lines().find(|l| l.contains("resumed from")) {
-                resumed_at.push(field(l, "samples").unwrap());
+                resumed_at.push(log_field(l, "samples").unwrap());
             }
         }
     }
@@ -152,7 +132,7 @@ fn kill_9_at_20_random_moments_loses_nothing() {
     assert!(status.success(), "{text}");
     assert!(text.contains("resumed from"), "{text}");
     let (_, got) = newest_snapshot(&state);
-    let samples = sim_samples(s, &sim_log);
+    let samples = stop_sim(s, &sim_log).samples;
     // At most the sample under way at each kill is executed twice.
     let redone = samples - ref_samples;
     eprintln!(

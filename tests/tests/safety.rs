@@ -8,7 +8,7 @@
 
 use babble::protocol::{answer, op, run_mode};
 use babble_tests::client::Client;
-use babble_tests::{bin, unique_prefix, workspace, Proc, TempDir};
+use babble_tests::{bin, stop_sim, unique_prefix, workspace, Proc, TempDir};
 use serde_json::Value;
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -46,23 +46,8 @@ fn daemon(prefix: &str, dir: &TempDir, extra: &[&str]) -> Command {
 
 /// (commands received, refused) from the sim's closing line.
 fn sim_counts(s: Proc, log: &Path) -> (u64, u64) {
-    assert!(s.terminate().success());
-    let text = std::fs::read_to_string(log).unwrap();
-    let l = text
-        .lines()
-        .find(|l| l.contains("babble-sim stopping"))
-        .unwrap_or_else(|| panic!("{text}"));
-    let field = |k: &str| -> u64 {
-        let at = l.find(&format!(" {k}=")).unwrap() + k.len() + 2;
-        l[at..]
-            .split(|c: char| !c.is_ascii_digit())
-            .next()
-            .unwrap()
-            .parse()
-            .unwrap()
-    };
-    let received = field("samples") + field("exploit") + field("trajectory") + field("other");
-    (received, field("refused"))
+    let c = stop_sim(s, log);
+    (c.received, c.refused)
 }
 
 fn within_limits(j: &Value) {
