@@ -13,3 +13,5 @@ for s in baxter-demo baxter-demo-eta0.5; do
   ./target/release/babble-sim experiment --scenario "sim/scenarios/$s.toml" --runs 20 \
     --quiet --json "bench/results/$s.json" | tee "bench/results/$s.txt"
 done
+./target/release/babble-sim experiment --scenario sim/scenarios/baxter-two-solutions.toml --runs 20 \
+  --quiet --json bench/results/baxter-two-solutions.json | tee bench/results/baxter-two-solutions.txt

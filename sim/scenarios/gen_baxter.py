@@ -102,6 +102,55 @@ merge_distance_m = 0.001         # a demo this close to a goal is that goal
     return text
 
 
+HOME_B = [-1.20, -0.615, 0.38, 1.34, 0.29, 1.28, -0.329]
+
+
+def two_solutions():
+    """Thesis 5.6: two home postures (SPEC 4) explored one after the other,
+    one OARBF shared. 30 goals on a 2 x 3 x 5 grid (10 cm) around both homes'
+    end-effector positions ((0.659, 0.405, 0.080) and (0.670, 0.293, 0.130)
+    m), 27 test goals uniformly inside. eta = 0.5 (0.0725 does not learn
+    here, see README); beta_x = 20 (with the thesis's 5 every OARBF answer
+    falls into the second branch); 10 epochs of 1000 samples per branch
+    (with 40, the second branch overwrites the first)."""
+    xs, ys, zs = (0.60, 0.70), (0.20, 0.30, 0.40), (-0.05, 0.05, 0.15, 0.25, 0.35)
+    train = grid(xs, ys, zs)
+    rnd = random.Random(13)
+    test = [(rnd.uniform(0.60, 0.70), rnd.uniform(0.20, 0.40), rnd.uniform(-0.05, 0.35)) for _ in range(27)]
+    text = header("baxter-two-solutions", "Baxter's left arm, thesis 5.6: two solution branches sharing one OARBF.")
+    text += f"\n[goals]\ntrain = [\n{fmt(train)}\n]\ntest = [\n{fmt(test)}\n]\n\n"
+    text += """[learning]
+signal = "random"                # original Goal Babbling (thesis 5)
+eta = 0.5                        # shared by the LLM and the OARBF (thesis 0.0725; see README)
+radius = 0.0869                  # shared: one clustering for both
+sigma = 0.0452
+kappa = 1.0
+steps_per_goal = 5
+step_length = 0.02
+samples_per_epoch = 1000
+replay = false
+trial_error = "performance"
+w_eff_max = 1.0
+
+[oarbf]
+beta_x = 20.0                    # thesis 5: the branches merge (README); beta_q = n/m * beta_x
+e_th = 0.001                     # m: feedback loop stops when x_hat reproduces x* this well
+max_iterations = 200
+"""
+    text += f"""
+[[branches]]
+name = "home-a"
+home = {HOME}
+epochs = 10
+
+[[branches]]
+name = "home-b"
+home = {HOME_B}
+epochs = 10
+"""
+    return text
+
+
 if __name__ == "__main__":
     import os
     here = os.path.dirname(os.path.abspath(__file__))
@@ -116,3 +165,5 @@ if __name__ == "__main__":
         assert fast != text
         with open(os.path.join(here, name + "-eta0.5.toml"), "w") as f:
             f.write(fast)
+    with open(os.path.join(here, "baxter-two-solutions.toml"), "w") as f:
+        f.write(two_solutions())

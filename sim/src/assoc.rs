@@ -25,6 +25,28 @@ pub fn curvature_sign(q: &[f64]) -> f64 {
     q[1..].iter().sum::<f64>().signum()
 }
 
+/// Whether posture `q` lies in the solution branch of `homes[b]`. Planar
+/// arm: the same curvature sign. Other arms (Baxter, whose two thesis home
+/// postures differ in every joint): `homes[b]` is the nearest home posture
+/// in joint space, each joint scaled by its range.
+pub fn in_branch(sc: &Scenario, homes: &[&[f64]], b: usize, q: &[f64]) -> bool {
+    match &sc.robot {
+        crate::robot::Robot::Planar(_) => curvature_sign(q) == curvature_sign(homes[b]),
+        _ => {
+            let lim = sc.robot.limits();
+            let d = |h: &[f64]| -> f64 {
+                h.iter()
+                    .zip(q)
+                    .zip(lim)
+                    .map(|((a, b), [lo, hi])| ((a - b) / (hi - lo)).powi(2))
+                    .sum()
+            };
+            let db = d(homes[b]);
+            homes.iter().all(|h| d(h) >= db)
+        }
+    }
+}
+
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct BranchResult {
     pub name: String,
@@ -151,9 +173,9 @@ fn evaluate(sc: &Scenario, a: &AssociativeGb, b: usize, q: &mut Query) -> Branch
     };
     let (ik_tr, ans_tr, it_tr) = ik_errors(sc, a, q, &sc.train, &br.q_home);
     let (ik_te, ans_te, it_te) = ik_errors(sc, a, q, &sc.test, &br.q_home);
-    let sign = curvature_sign(&br.q_home);
+    let homes: Vec<&[f64]> = a.branches().iter().map(|b| b.q_home.as_slice()).collect();
     let all: Vec<&Vec<f64>> = ans_tr.iter().chain(&ans_te).collect();
-    let consistent = all.iter().filter(|q| curvature_sign(q) == sign).count();
+    let consistent = all.iter().filter(|q| in_branch(sc, &homes, b, q)).count();
     // FK: drive with this branch's LLM posture for each goal, start at x_home.
     let (mut xo, mut qo) = (vec![0.0; n], vec![0.0; m]);
     let mut fk_err = |goals: &[Vec<f64>]| -> Vec<f64> {
@@ -194,7 +216,10 @@ fn evaluate(sc: &Scenario, a: &AssociativeGb, b: usize, q: &mut Query) -> Branch
     let (tr_err, tr_ans) = tracked_ik(sc, a.net(), q, &sc.train, &br.x_home, &br.q_home);
     let (te_err, te_ans) = tracked_ik(sc, a.net(), q, &sc.test, &br.x_home, &br.q_home);
     let tracked: Vec<&Vec<f64>> = tr_ans.iter().chain(&te_ans).collect();
-    let tracked_consistent = tracked.iter().filter(|q| curvature_sign(q) == sign).count();
+    let tracked_consistent = tracked
+        .iter()
+        .filter(|q| in_branch(sc, &homes, b, q))
+        .count();
     // Straight path from the first to the last training goal, 100 steps,
     // each query starting from the previous answer.
     let (p0, p1) = (&sc.train[0], &sc.train[sc.train.len() - 1]);
@@ -312,14 +337,14 @@ pub fn run_assoc_one(
     let train_s = t.elapsed().as_secs_f64();
     let mut q2 = Query::new(cfg.query, sc.robot.dim() + sc.robot.dof(), units);
     let (mut errs, mut consistent, mut total) = (Vec::new(), 0, 0);
-    for br in a.branches() {
-        let sign = curvature_sign(&br.q_home);
+    let homes: Vec<&[f64]> = a.branches().iter().map(|b| b.q_home.as_slice()).collect();
+    for (b, br) in a.branches().iter().enumerate() {
         let (e, ans_te) = tracked_ik(sc, &net, &mut q2, &sc.test, &br.x_home, &br.q_home);
         errs.extend(e);
         let (_, ans_tr) = tracked_ik(sc, &net, &mut q2, &sc.train, &br.x_home, &br.q_home);
         for q in ans_tr.iter().chain(&ans_te) {
             total += 1;
-            consistent += (curvature_sign(q) == sign) as usize;
+            consistent += in_branch(sc, &homes, b, q) as usize;
         }
     }
     AssocRun {

@@ -395,13 +395,15 @@ fn baxter_learns_to_reach_in_the_sim() {
         .unwrap();
     let (first, last) = (curve[0].as_f64().unwrap(), curve[3].as_f64().unwrap());
     assert!(first > 0.02 && last < 0.01, "{first} -> {last} m");
-    // The demonstration scenario loads with its three demo goals.
-    let out = sim(&["check", "--scenario", "sim/scenarios/baxter-demo.toml"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    // The demonstration and two-solution scenarios load (goals reachable).
+    for sc in ["baxter-demo", "baxter-two-solutions"] {
+        let out = sim(&["check", "--scenario", &format!("sim/scenarios/{sc}.toml")]);
+        assert!(
+            out.status.success(),
+            "{sc}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
     // A Baxter scenario may not redefine the chain's limits.
     let bad = dir.path().join("bad.toml");
     let text = std::fs::read_to_string(workspace().join("sim/scenarios/baxter-interest.toml"))
