@@ -81,7 +81,7 @@ fi
 
 # 1. Binaries.
 if [ -z "$bin_dir" ]; then
-  command -v cargo >/dev/null || { echo "install.sh: cargo not found (install Rust with rustup, or pass --bin-dir)" >&2; exit 1; }
+  command -v cargo >/dev/null || { echo "install.sh: cargo not found (under sudo, root's PATH usually lacks rustup's cargo): build first with 'cargo build --release' as yourself, then run 'sudo deploy/install.sh --bin-dir target/release'" >&2; exit 1; }
   say "building release binaries (cargo build --release)"
   (cd "$repo" && cargo build --release --locked -p babbled -p babble-sim -p babblectl)
   bin_dir="$repo/target/release"
