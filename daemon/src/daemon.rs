@@ -529,6 +529,9 @@ impl Daemon {
                 };
                 tracing::info!("demonstrated goal {}", self.last_demo);
                 self.log_strategy_events();
+                // A watcher sees the verdict and any strategy transition
+                // at once, not at the next epoch end or tick.
+                self.publish_status(self.mode());
                 let _ = self.verdicts.send((id, msg));
                 Ok(false)
             }

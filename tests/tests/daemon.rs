@@ -191,24 +191,44 @@ fn queries_demos_and_control_against_a_running_daemon() {
         v.nd,
         v.nnd
     );
+    // The verdict names the strategy after the demo: the novel goal
+    // started the extrinsic phase.
+    assert!(
+        v.reason.as_string().contains("strategy extrinsic"),
+        "{}",
+        v.reason.as_string()
+    );
     let goals_after = c.control(op::LIST_GOALS, &[]).unwrap().reason.as_string();
     assert_eq!(
         (goals_before.as_str(), goals_after.as_str()),
         ("33 goals", "34 goals")
     );
+    // Status reports the transition (published with the verdict). In
+    // lockstep an epoch takes ~35 ms: a client starved for a few epochs
+    // (2 busy cores in CI) may find the 4-message status buffer already
+    // holding the phase's next event, which can only follow an entry.
+    const PHASE_EVENTS: [&str; 6] = [
+        "extrinsic phase entered",
+        "extrinsic phase done",
+        "extrinsic episode stopped",
+        "switched back to intrinsic",
+        "extrinsic phase resumed",
+        "episode over",
+    ];
     let s = c
         .status_where(Duration::from_secs(5), |s| {
-            s.strategy_event
-                .as_string()
-                .contains("extrinsic phase entered")
+            let e = s.strategy_event.as_string();
+            PHASE_EVENTS.iter().any(|p| e.contains(p))
         })
         .expect("no strategy transition in status");
-    assert_eq!(
-        s.mode,
-        run_mode::EXTRINSIC,
-        "{}",
-        s.strategy_event.as_string()
-    );
+    if s.strategy_event.as_string().contains(PHASE_EVENTS[0]) {
+        assert_eq!(
+            s.mode,
+            run_mode::EXTRINSIC,
+            "{}",
+            s.strategy_event.as_string()
+        );
+    }
 
     // Control.
     assert_eq!(c.control(op::PAUSE, &[]).unwrap().status, answer::OK);
