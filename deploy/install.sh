@@ -25,8 +25,8 @@ prefix=/usr/local
 bin_dir=""
 uninstall=0
 purge=0
-bins=(babbled babble-sim babblectl)
-units=(babbled.service babble-sim.service)
+bins=(babbled babble-sim babblectl babble-baxter-adapter)
+units=(babbled.service babble-sim.service babble-baxter-adapter.service)
 
 usage() { sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; exit 2; }
 while [ $# -gt 0 ]; do
@@ -83,7 +83,7 @@ fi
 if [ -z "$bin_dir" ]; then
   command -v cargo >/dev/null || { echo "install.sh: cargo not found (under sudo, root's PATH usually lacks rustup's cargo): build first with 'cargo build --release' as yourself, then run 'sudo deploy/install.sh --bin-dir target/release'" >&2; exit 1; }
   say "building release binaries (cargo build --release)"
-  (cd "$repo" && cargo build --release --locked -p babbled -p babble-sim -p babblectl)
+  (cd "$repo" && cargo build --release --locked -p babbled -p babble-sim -p babblectl -p babble-baxter-adapter)
   bin_dir="$repo/target/release"
 fi
 for b in "${bins[@]}"; do
@@ -117,6 +117,8 @@ put_config() { # src dst
 }
 install -d -m 0755 "$root$confdir" "$root$confdir/scenarios"
 put_config "$here/etc/babble/babbled.toml" "$root$confdir/babbled.toml"
+put_config "$here/etc/babble/baxter-adapter.toml" "$root$confdir/baxter-adapter.toml"
+put_config "$here/etc/babble/ros.env" "$root$confdir/ros.env"
 for s in "$repo"/sim/scenarios/*.toml; do
   put_config "$s" "$root$confdir/scenarios/$(basename "$s")"
 done
@@ -146,6 +148,8 @@ if [ "$systemd_running" = 1 ]; then
   systemctl daemon-reload
   say "installed. Start the daemon with the simulator:"
   say "  sudo systemctl enable --now babble-sim.service babbled.service"
+  say "or beside a real Baxter (edit $confdir/ros.env first):"
+  say "  sudo systemctl enable --now babble-baxter-adapter.service babbled.service"
 else
   say "installed (systemd is not running here, so no unit was loaded)"
 fi

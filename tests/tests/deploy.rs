@@ -81,10 +81,14 @@ fn install_stages_the_expected_files_idempotently_and_uninstalls() {
     assert!(String::from_utf8_lossy(&out.stdout).contains("no user created"));
     let mut want: Vec<String> = [
         "etc/babble/babbled.toml",
+        "etc/babble/baxter-adapter.toml",
+        "etc/babble/ros.env",
+        "etc/systemd/system/babble-baxter-adapter.service",
         "etc/systemd/system/babble-sim.service",
         "etc/systemd/system/babbled.service",
         "etc/sysusers.d/babble.conf",
         "etc/tmpfiles.d/babble.conf",
+        "usr/local/bin/babble-baxter-adapter",
         "usr/local/bin/babble-sim",
         "usr/local/bin/babblectl",
         "usr/local/bin/babbled",
@@ -95,7 +99,12 @@ fn install_stages_the_expected_files_idempotently_and_uninstalls() {
     .collect();
     want.sort();
     assert_eq!(files(&root), want);
-    for b in ["babbled", "babble-sim", "babblectl"] {
+    for b in [
+        "babbled",
+        "babble-sim",
+        "babblectl",
+        "babble-baxter-adapter",
+    ] {
         assert_eq!(mode(&root.join("usr/local/bin").join(b)), 0o755, "{b}");
     }
     let unit = root.join("etc/systemd/system/babbled.service");
@@ -155,7 +164,11 @@ fn another_prefix_moves_binaries_and_exec_start() {
     stage(&root, &["--prefix", "/opt/babble"]);
     assert!(root.join("opt/babble/bin/babbled").exists());
     assert!(!root.join("usr/local/bin").exists());
-    for u in ["babbled.service", "babble-sim.service"] {
+    for u in [
+        "babbled.service",
+        "babble-sim.service",
+        "babble-baxter-adapter.service",
+    ] {
         let text = std::fs::read_to_string(root.join("etc/systemd/system").join(u)).unwrap();
         assert!(text.contains("ExecStart=/opt/babble/bin/"), "{u}");
         assert!(!text.contains("/usr/local/bin/"), "{u}");
@@ -191,7 +204,11 @@ fn verify(root: &Path) -> Output {
     Command::new("systemd-analyze")
         .arg("verify")
         .arg(format!("--root={}", root.display()))
-        .args(["babbled.service", "babble-sim.service"])
+        .args([
+            "babbled.service",
+            "babble-sim.service",
+            "babble-baxter-adapter.service",
+        ])
         .output()
         .expect("systemd-analyze not found: .ci/run installs Debian's systemd package")
 }

@@ -1,0 +1,65 @@
+#!/usr/bin/python3
+"""Small ROS 1 probes for tests/tests/baxter_ros.rs.
+
+  rosprobe.py demo FRAME X Y Z   publish one geometry_msgs/PointStamped on
+                                 /babble/demo_goal (a vision node's output)
+                                 once a subscriber is connected
+  rosprobe.py enable             what a human does after releasing the e-stop
+                                 (Baxter's enable_robot.py -r, -e): reset,
+                                 then enable
+  rosprobe.py publishers TOPIC   print the nodes the master lists as
+                                 publishers of TOPIC (JSON), or exit 1 when
+                                 the master does not answer
+"""
+import json
+import os
+import sys
+import time
+import xmlrpc.client
+
+
+def main():
+    cmd = sys.argv[1]
+    if cmd == "publishers":
+        m = xmlrpc.client.ServerProxy(os.environ["ROS_MASTER_URI"])
+        code, _msg, (pubs, _subs, _srvs) = m.getSystemState("/rosprobe")
+        assert code == 1
+        print(json.dumps([n for t, ns in pubs if t == sys.argv[2] for n in ns]))
+        return
+    if cmd == "enable":
+        import rospy
+        from std_msgs.msg import Bool, Empty
+        rospy.init_node("rosprobe", anonymous=True, disable_signals=True)
+        for topic, ty, msg in [("/robot/set_super_reset", Empty, Empty()),
+                               ("/robot/set_super_enable", Bool, Bool(data=True))]:
+            p = rospy.Publisher(topic, ty, queue_size=1)
+            t = time.time()
+            while p.get_num_connections() < 1:
+                if time.time() - t > 10:
+                    sys.exit("no subscriber on %s within 10 s" % topic)
+                time.sleep(0.05)
+            p.publish(msg)
+            time.sleep(0.3)
+        return
+    if cmd == "demo":
+        import rospy
+        from geometry_msgs.msg import PointStamped
+        rospy.init_node("rosprobe", anonymous=True, disable_signals=True)
+        p = rospy.Publisher("/babble/demo_goal", PointStamped, queue_size=4)
+        t = time.time()
+        while p.get_num_connections() < 1:
+            if time.time() - t > 10:
+                sys.exit("no subscriber on /babble/demo_goal within 10 s")
+            time.sleep(0.05)
+        m = PointStamped()
+        m.header.frame_id = sys.argv[2]
+        m.header.stamp = rospy.Time.now()
+        m.point.x, m.point.y, m.point.z = (float(v) for v in sys.argv[3:6])
+        p.publish(m)
+        time.sleep(0.5)
+        return
+    sys.exit("usage: rosprobe.py demo FRAME X Y Z | enable | publishers TOPIC")
+
+
+if __name__ == "__main__":
+    main()
