@@ -68,6 +68,17 @@ pub fn run_one(
     epochs: usize,
     tick: &(dyn Fn(f64) + Sync),
 ) -> RunResult {
+    learn_one(sc, signal, run, epochs, tick).0
+}
+
+/// [`run_one`], also returning the learner (for benchmarks of the learned map).
+pub fn learn_one(
+    sc: &Scenario,
+    signal: Signal,
+    run: usize,
+    epochs: usize,
+    tick: &(dyn Fn(f64) + Sync),
+) -> (RunResult, GoalBabbling) {
     let seed = run_seed(sc.seed, signal, run);
     let mut params = sc.learning.clone();
     params.signal = signal;
@@ -112,7 +123,7 @@ pub fn run_one(
         goal_errors = val_true;
         tick(*curve_val.last().unwrap());
     }
-    RunResult {
+    let r = RunResult {
         val_rmse: curve_val.last().copied().unwrap_or(f64::NAN),
         test_rmse: curve_test.last().copied().unwrap_or(f64::NAN),
         curve_val,
@@ -120,7 +131,8 @@ pub fn run_one(
         prototypes: gb.llm().len(),
         selections,
         goal_errors,
-    }
+    };
+    (r, gb)
 }
 
 #[derive(Debug, Clone, Serialize)]

@@ -1,0 +1,166 @@
+//! Baxter's left arm: babble's learned IK (the LLM's Ĝ(x), what babbled
+//! serves) against the `k` crate's numeric Jacobian IK on the same chain
+//! (`sim/robots/baxter_left_arm.urdf`, the URDF the JSON chain was taken
+//! from), both in process, on the test goals of baxter-interest-eta0.5.
+//!
+//! Accuracy: distance between the goal and the true forward kinematics
+//! (babble-sim's, tested against the chain's check values) of the answer.
+//! Time per query: median of 5 repeats over all test goals × 20 passes;
+//! k starts every query from the home posture (what babbled's IK does too:
+//! no warm start). Run by bench/baxter_ik.sh.
+
+use babble::llm::Scratch;
+use babble::Signal;
+use babble_sim::experiment::learn_one;
+use babble_sim::scenario::Scenario;
+use k::prelude::*;
+use std::time::Instant;
+
+fn dist(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+fn pct(v: &mut [f64], p: f64) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[((v.len() - 1) as f64 * p).round() as usize]
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    pct(&mut v, 0.5)
+}
+
+struct Row {
+    name: String,
+    errors_mm: Vec<f64>,
+    failed: usize,
+    us_per_query: f64,
+}
+
+fn print(r: &mut Row) {
+    let n = r.errors_mm.len();
+    let rmse = (r.errors_mm.iter().map(|e| e * e).sum::<f64>() / n as f64).sqrt();
+    let within1 = r.errors_mm.iter().filter(|e| **e <= 1.0).count();
+    println!(
+        "{:<44} {:>8.2} {:>8.2} {:>8.2} {:>9}/{} {:>6} {:>10.2}",
+        r.name,
+        rmse,
+        pct(&mut r.errors_mm, 0.5),
+        pct(&mut r.errors_mm, 1.0),
+        within1,
+        n,
+        r.failed,
+        r.us_per_query
+    );
+}
+
+const PASSES: usize = 20;
+
+fn main() {
+    let path = std::env::args()
+        .nth(1)
+        .unwrap_or_else(|| "sim/scenarios/baxter-interest-eta0.5.toml".into());
+    let sc = Scenario::load(std::path::Path::new(&path)).expect("scenario");
+    let goals = &sc.test;
+    let mut x = [0.0; 3];
+    println!(
+        "Baxter left arm ({}), {} test goals; errors against the true FK (mm); time per query in process (µs, median of 5 repeats)",
+        sc.name,
+        goals.len()
+    );
+    println!(
+        "{:<44} {:>8} {:>8} {:>8} {:>11} {:>6} {:>10}",
+        "solver", "RMSE", "p50", "max", "≤ 1 mm", "failed", "µs/query"
+    );
+    let mut rows = Vec::new();
+    for epochs in [4usize, 40] {
+        let (_, gb) = learn_one(&sc, Signal::Interest, 0, epochs, &|_| {});
+        let mut s = Scratch::default();
+        let mut q = vec![0.0; 7];
+        let errors_mm: Vec<f64> = goals
+            .iter()
+            .map(|g| {
+                gb.estimate_into(g, &mut q, &mut s).unwrap();
+                sc.robot.fk(&q, &mut x);
+                dist(&x, g) * 1e3
+            })
+            .collect();
+        let mut reps = Vec::new();
+        for _ in 0..5 {
+            let t = Instant::now();
+            for _ in 0..PASSES {
+                for g in goals {
+                    gb.estimate_into(std::hint::black_box(g), &mut q, &mut s)
+                        .unwrap();
+                    std::hint::black_box(&q);
+                }
+            }
+            reps.push(t.elapsed().as_secs_f64() * 1e6 / (PASSES * goals.len()) as f64);
+        }
+        rows.push(Row {
+            name: format!(
+                "babble LLM after {epochs} epochs ({} prototypes)",
+                gb.llm().len()
+            ),
+            errors_mm,
+            failed: 0,
+            us_per_query: median(reps),
+        });
+    }
+
+    let chain = k::Chain::<f64>::from_urdf_file("sim/robots/baxter_left_arm.urdf").expect("URDF");
+    let end = chain.find("left_endpoint").expect("left_endpoint joint");
+    let arm = k::SerialChain::from_end(end);
+    assert_eq!(arm.dof(), 7);
+    let constraints = k::Constraints {
+        rotation_x: false,
+        rotation_y: false,
+        rotation_z: false,
+        ..Default::default()
+    };
+    for (tol, tries) in [(1e-3, 10usize), (1e-4, 100)] {
+        let solver = k::JacobianIkSolver::new(tol, 0.01, 0.5, tries);
+        let solve = |g: &[f64]| -> (Vec<f64>, bool) {
+            arm.set_joint_positions_clamped(&sc.home);
+            arm.update_transforms();
+            let mut target = arm.end_transform();
+            target.translation.vector = k::nalgebra::Vector3::new(g[0], g[1], g[2]);
+            let ok = solver
+                .solve_with_constraints(&arm, &target, &constraints)
+                .is_ok();
+            (arm.joint_positions(), ok)
+        };
+        let mut failed = 0;
+        let errors_mm: Vec<f64> = goals
+            .iter()
+            .map(|g| {
+                let (q, ok) = solve(g);
+                failed += usize::from(!ok);
+                sc.robot.fk(&q, &mut x);
+                dist(&x, g) * 1e3
+            })
+            .collect();
+        let mut reps = Vec::new();
+        for _ in 0..5 {
+            let t = Instant::now();
+            for _ in 0..PASSES {
+                for g in goals {
+                    std::hint::black_box(solve(std::hint::black_box(g)));
+                }
+            }
+            reps.push(t.elapsed().as_secs_f64() * 1e6 / (PASSES * goals.len()) as f64);
+        }
+        rows.push(Row {
+            name: format!("k JacobianIkSolver (tol {} mm, ≤ {tries} tries)", tol * 1e3),
+            errors_mm,
+            failed,
+            us_per_query: median(reps),
+        });
+    }
+    for r in rows.iter_mut() {
+        print(r);
+    }
+}
