@@ -92,6 +92,10 @@ pub fn master_uri() -> String {
     rosrust::api::resolve::master()
 }
 
+fn var(name: &str) -> String {
+    std::env::var(name).map_or_else(|_| "unset".into(), |v| format!("'{v}'"))
+}
+
 /// Waits until the master answers `getSystemState`, up to `timeout`.
 pub fn wait_for_master(timeout: Duration) -> Result<()> {
     let uri = master_uri();
@@ -107,10 +111,10 @@ pub fn wait_for_master(timeout: Duration) -> Result<()> {
         if Instant::now() >= deadline {
             return Err(anyhow!(
                 "the ROS master at {uri} did not answer within {:.0} s ({err}). Is roscore running on the robot? \
-                 Set ROS_MASTER_URI (now {:?}) to it and ROS_IP (now {:?}) to an address of this machine that the robot can reach",
+                 Set ROS_MASTER_URI (now {}) to it and ROS_IP (now {}) to an address of this machine that the robot can reach",
                 timeout.as_secs_f64(),
-                std::env::var("ROS_MASTER_URI").ok(),
-                std::env::var("ROS_IP").ok()
+                var("ROS_MASTER_URI"),
+                var("ROS_IP")
             ));
         }
         std::thread::sleep(Duration::from_millis(200));

@@ -394,3 +394,52 @@ fn daemon_learns_on_a_fake_baxter_over_ros() {
     assert_eq!(n(&s, "beyond_limits"), 0.0, "{s}");
     drop(fake);
 }
+
+/// Needs no ROS: a master that does not answer and a bad setting are clear
+/// errors (exit 1, the cause and what to do), not hangs.
+#[test]
+fn no_master_and_bad_settings_are_clear_errors() {
+    let dir = TempDir::new("ros-err");
+    let cfg = dir.path().join("a.toml");
+    std::fs::write(&cfg, "master_timeout_s = 1.0\n").unwrap();
+    let adapter = bin("babble-baxter-adapter", "babble-baxter-adapter");
+    let port = free_port(); // nothing listens there
+    let t = Instant::now();
+    let out = Command::new(&adapter)
+        .arg("--config")
+        .arg(&cfg)
+        .env("ROS_MASTER_URI", format!("http://127.0.0.1:{port}"))
+        .env("ROS_IP", "127.0.0.1")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(t.elapsed() < Duration::from_secs(20));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(&format!(
+            "ROS master at http://127.0.0.1:{port} did not answer"
+        )) && err.contains("ROS_MASTER_URI")
+            && err.contains("ROS_IP"),
+        "{err}"
+    );
+    std::fs::write(&cfg, "rate_hz = 2.0\n").unwrap();
+    let out = Command::new(&adapter)
+        .arg("--config")
+        .arg(&cfg)
+        .arg("--check-config")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("rate_hz = 2"));
+    let out = Command::new(&adapter)
+        .arg("--config")
+        .arg(workspace().join("deploy/etc/babble/baxter-adapter.toml"))
+        .arg("--check-config")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
