@@ -96,7 +96,7 @@ enum Cmd {
         #[command(subcommand)]
         cmd: HomeCmd,
     },
-    /// Draw the learning curve, the interest map or the goal sets as SVG.
+    /// Draw the learning curve, the interest map or the goal sets as SVG or PNG (by the file extension).
     Plot {
         #[arg(long)]
         out: std::path::PathBuf,
@@ -274,9 +274,9 @@ fn run(cli: Cli) -> Result<(), Failure> {
             cmd: HomeCmd::Set { q, .. },
         } => finite("posture", q)?,
         Cmd::Plot { out, .. } => {
-            if out.extension().and_then(|e| e.to_str()) != Some("svg") {
+            if plot::Format::of(out).is_none() {
                 return Err(Failure::Usage(format!(
-                    "--out {}: babblectl writes SVG; name the file *.svg",
+                    "--out {}: babblectl writes SVG or PNG; name the file *.svg or *.png",
                     out.display()
                 )));
             }

@@ -1,19 +1,68 @@
-//! SVG pictures with plotters: the learning curve (validation and test RMSE
-//! per epoch), the interest per goal over the workspace (like thesis
-//! Fig. 3.3.1) and the goal sets (like Fig. 4.3.1).
+//! Pictures with plotters, as SVG or PNG (by the file's extension): the
+//! learning curve (validation and test RMSE per epoch), the interest per
+//! goal over the workspace (like thesis Fig. 3.3.1) and the goal sets (like
+//! Fig. 4.3.1). PNG text uses the bundled font (`client/fonts/`), so no
+//! system fonts are needed.
 
 use babble::protocol::goal_flag;
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 
 type R = Result<(), Box<dyn std::error::Error>>;
+
+/// What `--out` asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    Svg,
+    Png,
+}
+
+impl Format {
+    pub fn of(path: &Path) -> Option<Format> {
+        match path.extension()?.to_str()?.to_ascii_lowercase().as_str() {
+            "svg" => Some(Format::Svg),
+            "png" => Some(Format::Png),
+            _ => None,
+        }
+    }
+}
+
+const FONT: &[u8] = include_bytes!("../fonts/DejaVuSans-subset.ttf");
+
+fn register_font() -> R {
+    static DONE: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
+    DONE.get_or_init(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
+            .map_err(|_| "the bundled font does not load".to_string())
+    })
+    .clone()
+    .map_err(Into::into)
+}
+
+/// Draws with `f` on a `size` canvas in the format `out`'s extension names.
+macro_rules! render {
+    ($out:expr, $size:expr, $f:expr) => {{
+        register_font()?;
+        match Format::of($out).ok_or("name the file *.svg or *.png")? {
+            Format::Svg => $f(SVGBackend::new($out, $size).into_drawing_area()),
+            Format::Png => $f(BitMapBackend::new($out, $size).into_drawing_area()),
+        }
+    }};
+}
 
 /// `curve`: (epoch, validation RMSE m, test RMSE m) rows.
 pub fn curve(out: &Path, curve: &[Vec<f64>]) -> R {
     if curve.is_empty() {
         return Err("no epoch has finished yet: nothing to plot".into());
     }
-    let root = SVGBackend::new(out, (800, 480)).into_drawing_area();
+    render!(out, (800, 480), |root| curve_on(root, curve))
+}
+
+fn curve_on<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, curve: &[Vec<f64>]) -> R
+where
+    DB::ErrorType: 'static,
+{
     root.fill(&WHITE)?;
     let mm = |v: f64| v * 1e3;
     let ymax = curve
@@ -67,7 +116,17 @@ pub fn goals(out: &Path, info: &[Vec<f64>], interest: bool) -> R {
     if info.is_empty() {
         return Err("the daemon has no goals".into());
     }
-    let root = SVGBackend::new(out, (720, 640)).into_drawing_area();
+    render!(out, (720, 640), |root| goals_on(root, info, interest))
+}
+
+fn goals_on<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    info: &[Vec<f64>],
+    interest: bool,
+) -> R
+where
+    DB::ErrorType: 'static,
+{
     root.fill(&WHITE)?;
     let (xs, ys): (Vec<f64>, Vec<f64>) = info.iter().map(|g| (g[0], g[1])).unzip();
     let pad = 0.05;

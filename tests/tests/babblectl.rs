@@ -176,6 +176,47 @@ fn every_verb_against_a_running_daemon() {
         );
     }
 
+    // The same as PNG: decoded, of the canvas size, with the series'
+    // colours and text (dark pixels in the caption strip).
+    for (what, size, colours) in [
+        ("curve", (800, 480), vec![[0u8, 0, 255], [255, 0, 0]]),
+        (
+            "goals",
+            (720, 640),
+            vec![[0, 255, 0], [0, 0, 255], [0, 0, 0]],
+        ),
+        ("interest", (720, 640), vec![]),
+    ] {
+        let out = dir.path().join(format!("{what}.png"));
+        let r = json(
+            &prefix,
+            &["plot", "--what", what, "--out", out.to_str().unwrap()],
+        );
+        assert_eq!(r["what"], what, "{r}");
+        let (w, h, px) = decode_png(&out);
+        assert_eq!((w, h), size, "{what}");
+        let count = |c: [u8; 3]| px.iter().filter(|p| **p == c).count();
+        for c in colours {
+            assert!(
+                count(c) > 50,
+                "{what}: colour {c:?} drawn {} times",
+                count(c)
+            );
+        }
+        let non_white = px.iter().filter(|p| **p != [255, 255, 255]).count();
+        assert!(non_white > (w * h) as usize / 100, "{what}: nearly blank");
+        let distinct: std::collections::HashSet<[u8; 3]> = px.iter().copied().collect();
+        assert!(distinct.len() >= 5, "{what}: {} colours", distinct.len());
+        let caption_dark = px[..(w * 40) as usize]
+            .iter()
+            .filter(|p| p.iter().all(|v| *v < 128))
+            .count();
+        assert!(
+            caption_dark > 30,
+            "{what}: no caption text ({caption_dark} dark pixels)"
+        );
+    }
+
     // Bench: real round trips, figures reported.
     let b = json(&prefix, &["bench", "ik", "--n", "500"]);
     assert_eq!(b["n"], 500);
@@ -190,7 +231,7 @@ fn every_verb_against_a_running_daemon() {
         vec!["demo", "0.1", "0.2", "0.3"],
         vec!["ik", "0.1"],
         vec!["fk", "0", "0"],
-        vec!["plot", "--out", "x.png"],
+        vec!["plot", "--out", "x.jpg"],
         vec!["frobnicate"],
     ] {
         let o = ctl(&prefix, &args);
@@ -232,4 +273,23 @@ fn no_daemon_is_exit_3_naming_the_prefix() {
     );
     // Usage errors are found before looking for a daemon.
     assert_eq!(code(&ctl(&prefix, &["ik", "inf", "0"])), 2);
+}
+
+/// Width, height and RGB pixels of a PNG file.
+fn decode_png(path: &std::path::Path) -> (u32, u32, Vec<[u8; 3]>) {
+    let d = png::Decoder::new(std::fs::File::open(path).unwrap());
+    let mut r = d.read_info().unwrap();
+    let mut buf = vec![0; r.output_buffer_size()];
+    let info = r.next_frame(&mut buf).unwrap();
+    assert_eq!(info.bit_depth, png::BitDepth::Eight);
+    let ch = match info.color_type {
+        png::ColorType::Rgb => 3,
+        png::ColorType::Rgba => 4,
+        other => panic!("{other:?}"),
+    };
+    let px = buf[..info.buffer_size()]
+        .chunks(ch)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect();
+    (info.width, info.height, px)
 }
