@@ -125,14 +125,21 @@ fn run() -> Result<()> {
         cfg: &cfg,
         guard,
         link: &link,
-        latest,
+        latest: latest.clone(),
     };
     let result = b.run(&stop);
     tell("STOPPING=1");
     stop.store(true, Ordering::Relaxed);
     let _ = watch.join();
     let n = result?;
+    let (incomplete, bad_endpoints, demos_dropped) = {
+        let l = latest.lock();
+        (l.incomplete_joint_states, l.bad_endpoints, l.demos_dropped)
+    };
     tracing::info!(
+        incomplete_joint_states = incomplete,
+        bad_endpoints,
+        demos_dropped,
         received = n.received,
         accepted = n.accepted,
         superseded = n.superseded,

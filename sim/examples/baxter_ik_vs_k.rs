@@ -5,7 +5,7 @@
 //!
 //! Accuracy: distance between the goal and the true forward kinematics
 //! (babble-sim's, tested against the chain's check values) of the answer.
-//! Time per query: median of 5 repeats over all test goals × 20 passes;
+//! Time per query: median of 5 repeats of 20 passes over the test goals;
 //! k starts every query from the home posture (what babbled's IK does too:
 //! no warm start). Run by bench/baxter_ik.sh.
 
@@ -14,24 +14,9 @@ use babble::Signal;
 use babble_sim::experiment::learn_one;
 use babble_sim::scenario::Scenario;
 use k::prelude::*;
-use std::time::Instant;
 
-fn dist(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).powi(2))
-        .sum::<f64>()
-        .sqrt()
-}
-
-fn pct(v: &mut [f64], p: f64) -> f64 {
-    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    v[((v.len() - 1) as f64 * p).round() as usize]
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    pct(&mut v, 0.5)
-}
+mod common;
+use common::{dist, pct, rmse, us_per_query};
 
 struct Row {
     name: String,
@@ -40,24 +25,21 @@ struct Row {
     us_per_query: f64,
 }
 
-fn print(r: &mut Row) {
+fn print(r: &Row) {
     let n = r.errors_mm.len();
-    let rmse = (r.errors_mm.iter().map(|e| e * e).sum::<f64>() / n as f64).sqrt();
     let within1 = r.errors_mm.iter().filter(|e| **e <= 1.0).count();
     println!(
         "{:<44} {:>8.2} {:>8.2} {:>8.2} {:>9}/{} {:>6} {:>10.2}",
         r.name,
-        rmse,
-        pct(&mut r.errors_mm, 0.5),
-        pct(&mut r.errors_mm, 1.0),
+        rmse(&r.errors_mm),
+        pct(&r.errors_mm, 0.5),
+        pct(&r.errors_mm, 1.0),
         within1,
         n,
         r.failed,
         r.us_per_query
     );
 }
-
-const PASSES: usize = 20;
 
 fn main() {
     let path = std::env::args()
@@ -88,18 +70,13 @@ fn main() {
                 dist(&x, g) * 1e3
             })
             .collect();
-        let mut reps = Vec::new();
-        for _ in 0..5 {
-            let t = Instant::now();
-            for _ in 0..PASSES {
-                for g in goals {
-                    gb.estimate_into(std::hint::black_box(g), &mut q, &mut s)
-                        .unwrap();
-                    std::hint::black_box(&q);
-                }
+        let us = us_per_query(goals.len(), || {
+            for g in goals {
+                gb.estimate_into(std::hint::black_box(g), &mut q, &mut s)
+                    .unwrap();
+                std::hint::black_box(&q);
             }
-            reps.push(t.elapsed().as_secs_f64() * 1e6 / (PASSES * goals.len()) as f64);
-        }
+        });
         rows.push(Row {
             name: format!(
                 "babble LLM after {epochs} epochs ({} prototypes)",
@@ -107,7 +84,7 @@ fn main() {
             ),
             errors_mm,
             failed: 0,
-            us_per_query: median(reps),
+            us_per_query: us,
         });
     }
 
@@ -143,24 +120,19 @@ fn main() {
                 dist(&x, g) * 1e3
             })
             .collect();
-        let mut reps = Vec::new();
-        for _ in 0..5 {
-            let t = Instant::now();
-            for _ in 0..PASSES {
-                for g in goals {
-                    std::hint::black_box(solve(std::hint::black_box(g)));
-                }
+        let us = us_per_query(goals.len(), || {
+            for g in goals {
+                std::hint::black_box(solve(std::hint::black_box(g)));
             }
-            reps.push(t.elapsed().as_secs_f64() * 1e6 / (PASSES * goals.len()) as f64);
-        }
+        });
         rows.push(Row {
             name: format!("k JacobianIkSolver (tol {} mm, ≤ {tries} tries)", tol * 1e3),
             errors_mm,
             failed,
-            us_per_query: median(reps),
+            us_per_query: us,
         });
     }
-    for r in rows.iter_mut() {
+    for r in &rows {
         print(r);
     }
 }

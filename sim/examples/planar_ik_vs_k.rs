@@ -14,26 +14,9 @@ use babble_sim::assoc::{in_branch, learn};
 use babble_sim::scenario::Scenario;
 use k::nalgebra::{Translation3, Vector3};
 use k::prelude::*;
-use std::time::Instant;
 
-fn dist(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).powi(2))
-        .sum::<f64>()
-        .sqrt()
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
-fn rmse(e: &[f64]) -> f64 {
-    (e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64).sqrt()
-}
-
-const PASSES: usize = 20;
+mod common;
+use common::{dist, pct, rmse, us_per_query};
 
 fn main() {
     let path = std::env::args()
@@ -59,15 +42,14 @@ fn main() {
         "{:<46} {:>8} {:>8} {:>8} {:>12} {:>7} {:>9}",
         "solver", "RMSE", "p50", "max", "consistent", "failed", "µs/query"
     );
-    let row = |name: &str, errs: &mut Vec<f64>, consistent: usize, failed: usize, us: f64| {
+    let row = |name: &str, errs: &[f64], consistent: usize, failed: usize, us: f64| {
         let r = rmse(errs);
-        errs.sort_by(f64::total_cmp);
         println!(
             "{:<46} {:>8.2} {:>8.2} {:>8.2} {:>8}/{:<3} {:>7} {:>9.2}",
             name,
             r,
-            errs[errs.len() / 2],
-            errs[errs.len() - 1],
+            pct(errs, 0.5),
+            pct(errs, 1.0),
             consistent,
             errs.len(),
             failed,
@@ -89,24 +71,19 @@ fn main() {
             consistent += usize::from(in_branch(&sc, &homes, b, &qo));
         }
     }
-    let mut reps = Vec::new();
-    for _ in 0..5 {
-        let t = Instant::now();
-        for _ in 0..PASSES {
-            for h in &homes {
-                for g in &goals {
-                    std::hint::black_box(query.ik(net, g, h, &mut qo, &mut xo).unwrap());
-                }
+    let us = us_per_query(homes.len() * goals.len(), || {
+        for h in &homes {
+            for g in &goals {
+                std::hint::black_box(query.ik(net, g, h, &mut qo, &mut xo).unwrap());
             }
         }
-        reps.push(t.elapsed().as_secs_f64() * 1e6 / (PASSES * homes.len() * goals.len()) as f64);
-    }
+    });
     let oarbf_rmse_mm = row(
         &format!("babble OARBF ({} units)", net.units()),
-        &mut errs,
+        &errs,
         consistent,
         0,
-        median(reps),
+        us,
     );
 
     // k: the same chain, joint by joint.
@@ -177,26 +154,19 @@ fn main() {
                 consistent += usize::from(in_branch(&sc, &homes, b, &q));
             }
         }
-        let mut reps = Vec::new();
-        for _ in 0..5 {
-            let t = Instant::now();
-            for _ in 0..PASSES {
-                for h in &homes {
-                    for g in &goals {
-                        std::hint::black_box(solve(g, h));
-                    }
+        let us = us_per_query(homes.len() * goals.len(), || {
+            for h in &homes {
+                for g in &goals {
+                    std::hint::black_box(solve(g, h));
                 }
             }
-            reps.push(
-                t.elapsed().as_secs_f64() * 1e6 / (PASSES * homes.len() * goals.len()) as f64,
-            );
-        }
+        });
         row(
             &format!("k JacobianIkSolver (tol {label}: {:.2} mm)", tol_m * 1e3),
-            &mut errs,
+            &errs,
             consistent,
             failed,
-            median(reps),
+            us,
         );
     }
 }

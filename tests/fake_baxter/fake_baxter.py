@@ -135,7 +135,7 @@ def main():
     q = [float(v) for v in a.home.split(",")]
     st = {"enabled": False, "stopped": False, "button": AssemblyState.ESTOP_BUTTON_UNPRESSED,
           "cmd": None, "cmd_at": 0.0, "ratio": 0.3}
-    seen = {"commands": 0, "intervals_ms": [], "beyond_limits": 0, "too_fast": 0, "max_step_ratio": 0.0,
+    seen = {"commands": 0, "intervals_ms": [], "beyond_limits": 0, "max_step_ratio": 0.0,
             "while_disabled": 0, "bad_mode_or_names": 0, "enable_requests": 0, "resets": 0,
             "speed_ratio": None, "last_cmd_wall": None, "estops": 0}
     last = {"cmd": None, "t": None}

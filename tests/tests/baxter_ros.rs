@@ -329,6 +329,14 @@ fn daemon_learns_on_a_fake_baxter_over_ros() {
         "{closing}\n{}",
         refusals.join("\n")
     );
+    // Every joint_states carried the seven left joints; every endpoint was in `base`.
+    assert_eq!(
+        log_field(&closing, "incomplete_joint_states"),
+        Some(0),
+        "{closing}"
+    );
+    assert_eq!(log_field(&closing, "bad_endpoints"), Some(0), "{closing}");
+    assert!(log_field(&closing, "states").unwrap() > 100, "{closing}");
     let adapter_log2 = dir.path().join("adapter2.log");
     let adapter = start_adapter(&adapter_log2);
     cl.status_where(Duration::from_secs(60), |s| {
