@@ -184,6 +184,23 @@ impl Conn {
         self.ask(&self.control, r, Duration::from_secs(10))
     }
 
+    /// The solution branches: (name, home posture in rad), by index.
+    pub fn branches(&self) -> Result<Vec<(String, Vec<f64>)>, Failure> {
+        let mut out = Vec::new();
+        loop {
+            let a = self.control(op::BRANCH_INFO, out.len() as u32, &[], "")?;
+            if a.status != answer::OK {
+                return if out.is_empty() {
+                    Err(Failure::Rejected(a.reason.as_string()))
+                } else {
+                    Ok(out)
+                };
+            }
+            let n = (a.count as usize).min(MAX_JOINTS);
+            out.push((a.reason.as_string(), a.values[..n].to_vec()));
+        }
+    }
+
     /// A paged listing (LIST_GOALS, CURVE, GOAL_INFO): `stride` values per
     /// entry; pages until the total in the answer's reason ("N …") is read.
     pub fn paged(&self, op: u32, stride: usize) -> Result<Vec<Vec<f64>>, Failure> {

@@ -68,13 +68,15 @@ enum Cmd {
         #[arg(allow_negative_numbers = true, num_args = 1..=3, required = true)]
         x: Vec<f64>,
         /// Previous posture Q1,Q2,… (rad); default: the robot's current one.
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         from: Option<Vec<f64>>,
         #[arg(long, value_enum)]
         solver: Option<Solver>,
-        /// Branch index (a home posture's LLM).
+        /// Solution branch, by name or index (babblectl home list): the
+        /// LLM of that home posture, or with the OARBF the solution
+        /// starting from that home posture.
         #[arg(long)]
-        branch: Option<u32>,
+        branch: Option<String>,
     },
     /// Predicted end-effector position (m) for a posture (rad).
     Fk {
@@ -128,13 +130,18 @@ enum GoalsCmd {
 
 #[derive(Subcommand)]
 enum HomeCmd {
-    /// Start or switch to the branch of this home posture Q1,Q2,… (rad).
+    /// Start or switch to the branch of this home posture Q1,Q2,… (rad),
+    /// at the end of the current epoch.
     Set {
-        #[arg(value_delimiter = ',', allow_negative_numbers = true)]
-        q: Vec<f64>,
+        #[arg(allow_hyphen_values = true, value_parser = posture)]
+        q: Posture,
+        /// Name of a new branch, or of the existing branch to switch to.
         #[arg(long)]
         name: Option<String>,
     },
+    /// The solution branches: index, name, home posture; * marks the one
+    /// exploring.
+    List,
 }
 
 #[derive(Subcommand)]
@@ -269,10 +276,15 @@ fn run(cli: Cli) -> Result<(), Failure> {
         | Cmd::Goals {
             cmd: GoalsCmd::Add { x },
         } => finite("position", x)?,
-        Cmd::Fk { q }
-        | Cmd::Home {
-            cmd: HomeCmd::Set { q, .. },
-        } => finite("posture", q)?,
+        Cmd::Fk { q } => finite("posture", q)?,
+        Cmd::Home {
+            cmd: HomeCmd::Set { q, name },
+        } => {
+            finite("posture", &q.0)?;
+            if let Some(n) = name {
+                branch_name(n)?;
+            }
+        }
         Cmd::Plot { out, .. } => {
             if plot::Format::of(out).is_none() {
                 return Err(Failure::Usage(format!(
@@ -339,6 +351,27 @@ fn run(cli: Cli) -> Result<(), Failure> {
             branch,
         } => {
             count("position", &x, st.dim, "task coordinates")?;
+            let branch = match branch {
+                None => u32::MAX,
+                Some(b) => match b.parse::<u32>() {
+                    Ok(i) => i,
+                    Err(_) => {
+                        let all = c.branches()?;
+                        match all.iter().position(|(n, _)| *n == b) {
+                            Some(i) => i as u32,
+                            None => {
+                                return Err(Failure::Rejected(format!(
+                                    "no branch named {b:?}; the daemon has {}",
+                                    all.iter()
+                                        .map(|(n, _)| format!("{n:?}"))
+                                        .collect::<Vec<_>>()
+                                        .join(", ")
+                                )))
+                            }
+                        }
+                    }
+                },
+            };
             let mut r = IkRequest {
                 version: PROTOCOL_VERSION,
                 dim: x.len() as u32,
@@ -350,7 +383,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     Some(Solver::Oarbf) => solver::OARBF,
                 },
                 q_from: [0.0; MAX_JOINTS],
-                branch: branch.unwrap_or(u32::MAX),
+                branch,
                 _pad: 0,
             };
             r.x[..x.len()].copy_from_slice(&x);
@@ -369,12 +402,13 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 j,
                 &doc,
                 &format!(
-                    "q = {:?} rad\npredicted x = {:?} m\niterations {}, converged {}, solver {}{}",
+                    "q = {:?} rad\npredicted x = {:?} m\niterations {}, converged {}, solver {}, branch {}{}",
                     &a.q[..a.joints as usize],
                     &a.x[..a.dim as usize],
                     a.iterations,
                     a.converged != 0,
                     doc["solver"].as_str().unwrap(),
+                    a.branch,
                     if a.outside_learned != 0 {
                         "\nwarning: outside the learned region"
                     } else {
@@ -420,9 +454,26 @@ fn run(cli: Cli) -> Result<(), Failure> {
         Cmd::Home {
             cmd: HomeCmd::Set { q, name },
         } => {
-            count("posture", &q, st.joints, "joints")?;
-            let a = c.control(op::SET_HOME, 0, &q, name.as_deref().unwrap_or(""))?;
+            count("posture", &q.0, st.joints, "joints")?;
+            let a = c.control(op::SET_HOME, 0, &q.0, name.as_deref().unwrap_or(""))?;
             control_done(j, a)?;
+        }
+        Cmd::Home { cmd: HomeCmd::List } => {
+            let all = c.branches()?;
+            let text = all
+                .iter()
+                .enumerate()
+                .map(|(i, (n, q))| {
+                    let mark = if i as u32 == st.branch { "*" } else { " " };
+                    format!("{mark}{i:>3}  {n:<20} {q:?}")
+                })
+                .collect::<Vec<_>>()
+                .join("\n");
+            let doc = json!({
+                "active": st.branch,
+                "branches": all.iter().enumerate().map(|(i, (n, q))| json!({"index": i, "name": n, "home": q})).collect::<Vec<_>>(),
+            });
+            print(j, &doc, &text);
         }
         Cmd::Plot { out, what } => {
             let dim = st.dim as usize;
@@ -499,6 +550,33 @@ fn run(cli: Cli) -> Result<(), Failure> {
             );
         }
         Cmd::Completions { .. } => unreachable!("handled above"),
+    }
+    Ok(())
+}
+
+/// A posture given as one argument Q1,Q2,… (rad).
+#[derive(Debug, Clone)]
+struct Posture(Vec<f64>);
+
+fn posture(s: &str) -> Result<Posture, String> {
+    s.split(',')
+        .map(|v| v.trim().parse::<f64>().map_err(|e| format!("{v:?}: {e}")))
+        .collect::<Result<Vec<_>, _>>()
+        .map(Posture)
+}
+
+/// A branch name the daemon accepts (checked before anything is sent).
+fn branch_name(n: &str) -> Result<(), Failure> {
+    if n.is_empty()
+        || n.len() > babble::protocol::validate::MAX_NAME
+        || !n
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b"-_.".contains(&b))
+    {
+        return Err(Failure::Usage(format!(
+            "--name {n:?}: 1 to {} ASCII letters, digits, '-', '_' or '.'",
+            babble::protocol::validate::MAX_NAME
+        )));
     }
     Ok(())
 }

@@ -12,9 +12,8 @@
 //! `learner.bin` is read as generation 0.
 
 use crate::journal::{self, Journal, Record};
+use crate::learner::Learner;
 use anyhow::{bail, Context, Result};
-use babble::persist::{self, Kind};
-use babble::GoalBabbling;
 use std::fs::{self, File};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -58,8 +57,8 @@ fn generations(dir: &Path) -> Result<(Vec<u64>, Vec<u64>)> {
     Ok((snaps, logs))
 }
 
-fn write_snapshot(dir: &Path, gen: u64, gb: &GoalBabbling) -> Result<()> {
-    let bytes = persist::encode(Kind::GoalBabbling, gb)?;
+fn write_snapshot(dir: &Path, gen: u64, learner: &Learner) -> Result<()> {
+    let bytes = learner.encode()?;
     let final_path = snapshot_path(dir, gen);
     let tmp = dir.join("learner.bin.tmp");
     {
@@ -74,9 +73,9 @@ fn write_snapshot(dir: &Path, gen: u64, gb: &GoalBabbling) -> Result<()> {
     Ok(())
 }
 
-fn read_snapshot(path: &Path) -> Result<GoalBabbling> {
+fn read_snapshot(path: &Path) -> Result<Learner> {
     let bytes = fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-    Ok(persist::decode(Kind::GoalBabbling, &bytes)?)
+    Ok(Learner::decode(&bytes)?)
 }
 
 /// Moves a file that cannot be used out of the way, keeping it for
@@ -95,7 +94,7 @@ fn set_aside(path: &Path, why: &str) {
 /// What start-up found: the snapshot to start from, the records to replay
 /// on top of it (in order), and the log to continue appending to.
 pub struct Recovered {
-    pub gb: GoalBabbling,
+    pub learner: Learner,
     pub snapshot: PathBuf,
     pub records: Vec<Record>,
     /// Generation of the log that appends continue in, and its good length.
@@ -124,14 +123,14 @@ pub fn recover(dir: &Path) -> Result<Option<Recovered>> {
     for &g in snaps.iter().rev() {
         let p = snapshot_path(dir, g);
         match read_snapshot(&p) {
-            Ok(gb) => {
-                base = Some((g, gb, p));
+            Ok(l) => {
+                base = Some((g, l, p));
                 break;
             }
             Err(e) => failures.push((p, format!("{e:#}"))),
         }
     }
-    let Some((g0, gb, snapshot)) = base else {
+    let Some((g0, learner, snapshot)) = base else {
         // Nothing is touched: the operator decides.
         bail!(
             "no snapshot in {} loads ({}); restore one from a backup, or move the directory aside to start from scratch",
@@ -196,7 +195,7 @@ pub fn recover(dir: &Path) -> Result<Option<Recovered>> {
         set_aside(&log_path(dir, g), "follows a damaged or missing log");
     }
     Ok(Some(Recovered {
-        gb,
+        learner,
         snapshot,
         records,
         gen,
@@ -216,8 +215,8 @@ pub struct Store {
 
 impl Store {
     /// A fresh state directory: snapshot 1 of the new learner and its log.
-    pub fn create(dir: &Path, gb: &GoalBabbling, sync_every: u32) -> Result<Store> {
-        write_snapshot(dir, 1, gb)?;
+    pub fn create(dir: &Path, learner: &Learner, sync_every: u32) -> Result<Store> {
+        write_snapshot(dir, 1, learner)?;
         let journal = Journal::create(&log_path(dir, 1), 1, sync_every)?;
         Ok(Store {
             dir: dir.to_path_buf(),
@@ -255,10 +254,10 @@ impl Store {
     /// A new generation: snapshot `gen+1`, its empty log, then the
     /// generation before the current one is deleted (two are kept). Call
     /// only where the learner alone is the whole state (a safe point).
-    pub fn snapshot(&mut self, gb: &GoalBabbling) -> Result<()> {
+    pub fn snapshot(&mut self, learner: &Learner) -> Result<()> {
         self.journal.sync()?;
         let next = self.gen + 1;
-        write_snapshot(&self.dir, next, gb)?;
+        write_snapshot(&self.dir, next, learner)?;
         self.journal = Journal::create(&log_path(&self.dir, next), next, self.sync_every)?;
         let old = self.gen.checked_sub(1);
         self.gen = next;

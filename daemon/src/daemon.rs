@@ -4,10 +4,11 @@
 
 use crate::checkpoint::Store;
 use crate::journal::Record;
+use crate::learner::Learner;
 use crate::loopstats::LoopStats;
 use crate::queries::{control_answer, demo_verdict, Model, SharedModel, ToLoop};
 use crate::safety;
-use crate::session::{DemoTry, Event, Session};
+use crate::session::{DemoTry, Event, HomeRefused, Session};
 use anyhow::{anyhow, Result};
 use babble::protocol::services::{self, STATUS};
 use babble::protocol::validate::Control;
@@ -57,6 +58,9 @@ pub struct Daemon {
     pub fault_injection: Option<LearnerFault>,
     refused_demos: u64,
     joint_limits: Vec<[f64; 2]>,
+    /// The start posture of a plain learner's one branch (rad).
+    home: Vec<f64>,
+    query: babble::oarbf::QueryParams,
     model: SharedModel,
     from_queries: Receiver<ToLoop>,
     verdicts: Sender<(u64, DemoVerdict)>,
@@ -72,6 +76,8 @@ pub struct Wiring {
     pub prefix: String,
     pub max_epochs: Option<u64>,
     pub joint_limits: Vec<[f64; 2]>,
+    pub home: Vec<f64>,
+    pub query: babble::oarbf::QueryParams,
     pub model: SharedModel,
     pub from_queries: Receiver<ToLoop>,
     pub verdicts: Sender<(u64, DemoVerdict)>,
@@ -117,6 +123,8 @@ impl Daemon {
             fault_injection: None,
             refused_demos: 0,
             joint_limits: w.joint_limits,
+            home: w.home,
+            query: w.query,
             model: w.model,
             from_queries: w.from_queries,
             verdicts: w.verdicts,
@@ -137,7 +145,7 @@ impl Daemon {
             || self.stats.robot_estop.load(Ordering::Relaxed)
         {
             run_mode::HOLD
-        } else if matches!(self.sess.gb.strategy().mode(), Mode::Extrinsic(_)) {
+        } else if matches!(self.sess.gb().strategy().mode(), Mode::Extrinsic(_)) {
             run_mode::EXTRINSIC
         } else {
             run_mode::INTRINSIC
@@ -149,13 +157,13 @@ impl Daemon {
         let mut s = Status {
             version: PROTOCOL_VERSION,
             mode,
-            epoch: self.sess.gb.epoch(),
-            samples: self.sess.gb.samples(),
+            epoch: self.sess.learner.epoch(),
+            samples: self.sess.learner.samples(),
             val_rmse_m: self.sess.val_rmse_m,
             test_rmse_m: self.sess.test_rmse_m,
-            prototypes: self.sess.gb.llm().len() as u32,
-            units: 0,
-            branch: 0,
+            prototypes: self.sess.gb().llm().len() as u32,
+            units: self.sess.learner.units() as u32,
+            branch: self.sess.learner.branch() as u32,
             robot_connected: st.robot_connected.load(Ordering::Relaxed) as u32,
             joints: self.q_now.len().min(MAX_JOINTS) as u32,
             dim: self.x_now.len().min(MAX_DIM) as u32,
@@ -194,10 +202,14 @@ impl Daemon {
             self.publish_status(self.mode());
         }
         if self.last_snapshot.elapsed() >= SNAPSHOT_EVERY {
-            self.model.store(Arc::new(Model {
-                llm: self.sess.gb.llm().clone(),
-                joint_limits: self.joint_limits.clone(),
-            }));
+            let prev = self.model.load();
+            self.model.store(Arc::new(Model::of(
+                &self.sess.learner,
+                Some(&prev),
+                self.query,
+                &self.joint_limits,
+                &self.q_now,
+            )));
             self.last_snapshot = Instant::now();
         }
     }
@@ -210,7 +222,7 @@ impl Daemon {
                 ToLoop::Demo { id, goal } => {
                     // A demo may add a goal: keep G within its cap, counting
                     // the demonstrations already waiting for their try.
-                    if self.sess.gb.goals().len() + self.sess.pending_demos()
+                    if self.sess.gb().goals().len() + self.sess.pending_demos()
                         >= babble::babbling::MAX_GOALS
                     {
                         let _ = self.verdicts.send((
@@ -282,7 +294,7 @@ impl Daemon {
                 let (q, m) = self.sess.next_command();
                 let mut q = q.to_vec();
                 if let Some(f) = self.fault_injection {
-                    f.apply(&mut q, self.sess.gb.samples(), &self.joint_limits);
+                    f.apply(&mut q, self.sess.learner.samples(), &self.joint_limits);
                 }
                 (q, m)
             }
@@ -321,7 +333,7 @@ impl Daemon {
     pub fn checkpoint(&mut self) -> Result<bool> {
         self.last_checkpoint = Instant::now();
         if self.sess.can_snapshot() {
-            self.store.snapshot(&self.sess.gb)?;
+            self.store.snapshot(&self.sess.learner)?;
             Ok(true)
         } else {
             self.store.sync()?;
@@ -337,6 +349,10 @@ impl Daemon {
                 x: x.as_slice().to_vec(),
             })?,
             Control::RemoveGoal(i) => self.store.log(&Record::RemoveGoal { index: *i })?,
+            Control::SetHome { q, name } => self.store.log(&Record::SetHome {
+                name: name.as_string(),
+                q: q.as_slice().to_vec(),
+            })?,
             _ => {}
         }
         Ok(match c {
@@ -367,21 +383,45 @@ impl Daemon {
                 ),
                 Err(e) => control_answer(answer::REJECTED, &format!("save failed: {e:#}"), &[]),
             },
-            Control::SetHome { .. } => control_answer(
-                answer::UNAVAILABLE,
-                "solution branches (home postures) arrive with the OARBF, issue #5",
-                &[],
-            ),
-            Control::AddGoal(x) => match self.sess.gb.add_goal(x.as_slice()) {
+            Control::SetHome { q, name } => {
+                match self.sess.request_home(&name.as_string(), q.as_slice()) {
+                    Ok(what) => {
+                        tracing::info!("set home: {what}");
+                        control_answer(answer::OK, &what, &[])
+                    }
+                    Err(HomeRefused::Unavailable(why)) => {
+                        control_answer(answer::UNAVAILABLE, &why, &[])
+                    }
+                    Err(HomeRefused::Rejected(why)) => {
+                        control_answer(answer::REJECTED, &why, &[])
+                    }
+                }
+            }
+            Control::BranchInfo(i) => match &self.sess.learner {
+                Learner::Single(_) if i == 0 => control_answer(answer::OK, "home", &self.home),
+                Learner::Assoc(a) if (i as usize) < a.branches().len() => {
+                    let b = &a.branches()[i as usize];
+                    control_answer(answer::OK, &b.name, &b.q_home)
+                }
+                _ => {
+                    let n = self.sess.learner.assoc().map_or(1, |a| a.branches().len());
+                    control_answer(
+                        answer::REJECTED,
+                        &format!("no branch {i}: there are {n}"),
+                        &[],
+                    )
+                }
+            },
+            Control::AddGoal(x) => match self.sess.gb_mut().add_goal(x.as_slice()) {
                 Ok(i) => control_answer(answer::OK, &format!("goal {i}"), &[i as f64]),
                 Err(e) => control_answer(answer::REJECTED, &e.to_string(), &[]),
             },
-            Control::RemoveGoal(i) => match self.sess.gb.remove_goal(i as usize) {
+            Control::RemoveGoal(i) => match self.sess.gb_mut().remove_goal(i as usize) {
                 Ok(()) => control_answer(answer::OK, &format!("removed goal {i}"), &[]),
                 Err(e) => control_answer(answer::REJECTED, &e.to_string(), &[]),
             },
             Control::ListGoals(from) => {
-                let goals = self.sess.gb.goals();
+                let goals = self.sess.gb().goals();
                 let dim = goals.first().map_or(1, |g| g.len());
                 let per = MAX_JOINTS / dim;
                 let flat: Vec<f64> = goals
@@ -405,7 +445,7 @@ impl Daemon {
                 control_answer(answer::OK, &format!("{} epochs", c.len()), &flat)
             }
             Control::GoalInfo(from) => {
-                let gb = &mut self.sess.gb;
+                let gb = self.sess.gb_mut();
                 let scores = gb.scores();
                 let st = gb.strategy();
                 let pmf = st.pmf();
@@ -451,7 +491,13 @@ impl Daemon {
             .observe(x)
             .map_err(|e| anyhow!("learner refused an observation: {e}"))?
         {
-            None => Ok(false),
+            None => {
+                if self.sess.has_branch_events() {
+                    self.log_strategy_events();
+                    self.publish_status(self.mode());
+                }
+                Ok(false)
+            }
             Some(Event::Epoch {
                 epoch,
                 samples,
@@ -462,7 +508,7 @@ impl Daemon {
                 tracing::info!(
                     epoch,
                     samples,
-                    prototypes = self.sess.gb.llm().len(),
+                    prototypes = self.sess.gb().llm().len(),
                     "epoch {epoch}: validation RMSE {:.2} mm, test RMSE {:.2} mm",
                     val_rmse_m * 1e3,
                     test_rmse_m * 1e3
@@ -518,7 +564,7 @@ impl Daemon {
                             *nnd,
                             &format!(
                                 "novel: goal {index}; strategy {}",
-                                self.sess.gb.strategy().mode().name()
+                                self.sess.gb().strategy().mode().name()
                             ),
                         )
                     }
@@ -538,11 +584,16 @@ impl Daemon {
         }
     }
 
-    /// Logs the learner's strategy transitions; the latest goes to status.
+    /// Logs the learner's strategy transitions and branch changes; the
+    /// latest goes to status.
     fn log_strategy_events(&mut self) {
-        for ev in self.sess.gb.take_events() {
+        for ev in self.sess.gb_mut().take_events() {
             tracing::info!("strategy: {ev}");
             self.strategy_event = ev.to_string();
+        }
+        for ev in self.sess.take_branch_events() {
+            tracing::info!("branch: {ev}");
+            self.strategy_event = ev;
         }
     }
 

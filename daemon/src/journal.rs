@@ -42,6 +42,12 @@ pub enum Record {
     RemoveGoal {
         index: u32,
     },
+    /// A client asked for the solution branch of home posture `q` (rad),
+    /// named `name` (may be empty).
+    SetHome {
+        name: String,
+        q: Vec<f64>,
+    },
 }
 
 #[derive(Debug, Error)]

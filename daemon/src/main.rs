@@ -8,6 +8,7 @@ mod config;
 mod daemon;
 mod histogram;
 mod journal;
+mod learner;
 mod lockstep;
 mod loopstats;
 mod queries;
@@ -21,6 +22,7 @@ mod watchdog;
 
 use anyhow::{anyhow, bail, Context, Result};
 use arc_swap::ArcSwap;
+use babble::associative::AssociativeGb;
 use babble::GoalBabbling;
 use babble_sim::experiment::run_seed;
 use babble_sim::scenario::Scenario;
@@ -29,10 +31,11 @@ use clap::Parser;
 use config::{CliSettings, FileConfig, Settings};
 use crossbeam::queue::ArrayQueue;
 use daemon::{Daemon, Wiring};
+use learner::Learner;
 use loopstats::LoopStats;
 use queries::Model;
 use realtime::{RtConfig, Shared, Target};
-use session::Session;
+use session::{ScheduledBranch, Session};
 use std::path::PathBuf;
 use std::process::{Child, Command};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -262,9 +265,57 @@ fn main() {
     }
 }
 
-/// A fresh learner (x_home: observed at the start posture, m).
-fn new_learner(sc: &Scenario, x_home: &[f64]) -> Result<GoalBabbling> {
+/// The posture a fresh learner starts from (rad): the first scheduled
+/// branch's home with an associative learner, else the scenario's home.
+fn start_home(sc: &Scenario) -> Vec<f64> {
+    match (&sc.oarbf, sc.branches.first()) {
+        (Some(_), Some(b)) => b.home.clone(),
+        _ => sc.home.clone(),
+    }
+}
+
+/// The scenario's branch schedule.
+fn schedule(sc: &Scenario) -> Vec<ScheduledBranch> {
+    sc.branches
+        .iter()
+        .map(|b| ScheduledBranch {
+            name: b.name.clone(),
+            home: b.home.clone(),
+            epochs: b.epochs,
+        })
+        .collect()
+}
+
+/// OARBF query settings (defaults without an `[oarbf]` section).
+fn query_params(sc: &Scenario) -> babble::oarbf::QueryParams {
+    sc.oarbf.as_ref().map(|o| o.query).unwrap_or_default()
+}
+
+/// A fresh learner (x_home: observed at the start posture, m): associative
+/// Goal Babbling when the scenario has `[oarbf]` (its first branch, or one
+/// named "home" at the scenario's home posture), else plain Goal Babbling.
+fn new_learner(sc: &Scenario, x_home: &[f64]) -> Result<Learner> {
     let seed = run_seed(sc.seed, sc.learning.signal, 0);
+    if let Some(o) = &sc.oarbf {
+        let name = sc
+            .branches
+            .first()
+            .map_or("home".to_string(), |b| b.name.clone());
+        let a = AssociativeGb::new(
+            sc.learning.clone(),
+            sc.robot.limits().to_vec(),
+            &[(name.clone(), start_home(sc), x_home.to_vec())],
+            sc.train.clone(),
+            &sc.workspace,
+            o.beta_x,
+            seed,
+        )?;
+        tracing::info!(
+            "associative learner (OARBF, beta_x {}): branch 0 ({name:?}) at its home posture",
+            o.beta_x
+        );
+        return Ok(Learner::Assoc(a));
+    }
     let (gb, added) = GoalBabbling::new(
         sc.learning.clone(),
         sc.robot.limits().to_vec(),
@@ -276,7 +327,7 @@ fn new_learner(sc: &Scenario, x_home: &[f64]) -> Result<GoalBabbling> {
     if added {
         tracing::info!("x_home {x_home:?} added as a training goal");
     }
-    Ok(gb)
+    Ok(Learner::Single(gb))
 }
 
 /// The session as it was: the newest loadable snapshot plus the log after
@@ -289,8 +340,21 @@ fn recover_state(s: &Settings, sc: &Scenario) -> Result<Option<(Session, Store)>
         );
         return Ok(None);
     };
-    let mut sess = Session::new(r.gb, sc.test.clone());
-    let (epoch0, samples0) = (sess.gb.epoch(), sess.gb.samples());
+    match (&r.learner, &sc.oarbf) {
+        (Learner::Single(_), Some(_)) => bail!(
+            "{} holds a plain Goal-Babbling learner, but {} has an [oarbf] section (solution branches); use the scenario it was learned with, or move the state directory aside to start afresh",
+            r.snapshot.display(),
+            s.scenario.display()
+        ),
+        (Learner::Assoc(_), None) => bail!(
+            "{} holds an associative learner (OARBF, solution branches), but {} has no [oarbf] section; use the scenario it was learned with, or move the state directory aside to start afresh",
+            r.snapshot.display(),
+            s.scenario.display()
+        ),
+        _ => {}
+    }
+    let mut sess = Session::new(r.learner, sc.test.clone(), schedule(sc));
+    let (epoch0, samples0) = (sess.learner.epoch(), sess.learner.samples());
     let log = checkpoint::log_path(&s.state_dir, r.gen);
     if r.dropped_bytes > 0 {
         tracing::warn!(
@@ -302,20 +366,21 @@ fn recover_state(s: &Settings, sc: &Scenario) -> Result<Option<(Session, Store)>
     }
     let rep = replay::replay(&mut sess, &r.records)?;
     tracing::info!(
-        epoch = sess.gb.epoch(),
-        samples = sess.gb.samples(),
-        "resumed from {} (epoch {epoch0}, sample {samples0}) + {} logged records ({} observations, {} demonstrations, {} goal edits) up to {}",
+        epoch = sess.learner.epoch(),
+        samples = sess.learner.samples(),
+        "resumed from {} (epoch {epoch0}, sample {samples0}) + {} logged records ({} observations, {} demonstrations, {} goal edits, {} home requests) up to {}",
         r.snapshot.display(),
         rep.records,
         rep.observations,
         rep.demos,
         rep.goal_edits,
+        rep.home_requests,
         log.display()
     );
     let mut store = Store::resume(&s.state_dir, r.gen, r.log_valid_len, s.log_fsync_every)?;
     // Bound the next start-up's replay.
     if rep.records > 0 && sess.can_snapshot() {
-        store.snapshot(&sess.gb)?;
+        store.snapshot(&sess.learner)?;
     }
     Ok(Some((sess, store)))
 }
@@ -341,13 +406,15 @@ fn run(
     let saved = recover_state(&args, &sc)?;
     let start_q = saved
         .as_ref()
-        .map_or(sc.home.clone(), |(sess, _)| sess.gb.command().to_vec());
+        .map_or(start_home(&sc), |(sess, _)| sess.gb().command().to_vec());
     let stats = Arc::new(LoopStats::default());
     let (chans, from_queries, verdicts) = queries::channels();
     let wiring = |model| Wiring {
         prefix: args.prefix.clone(),
         max_epochs: args.max_epochs,
         joint_limits: sc.robot.limits().to_vec(),
+        home: start_home(&sc),
+        query: query_params(&sc),
         model,
         from_queries: from_queries.clone(),
         verdicts: verdicts.clone(),
@@ -387,16 +454,18 @@ fn run(
         let (sess, store) = match saved {
             Some(s) => s,
             None => {
-                let gb = new_learner(&sc, x)?;
-                let store = Store::create(&args.state_dir, &gb, args.log_fsync_every)?;
-                (Session::new(gb, sc.test.clone()), store)
+                let l = new_learner(&sc, x)?;
+                let store = Store::create(&args.state_dir, &l, args.log_fsync_every)?;
+                (Session::new(l, sc.test.clone(), schedule(&sc)), store)
             }
         };
-        let gb = &sess.gb;
-        let model = Arc::new(ArcSwap::from_pointee(Model {
-            llm: gb.llm().clone(),
-            joint_limits: sc.robot.limits().to_vec(),
-        }));
+        let model = Arc::new(ArcSwap::from_pointee(Model::of(
+            &sess.learner,
+            None,
+            query_params(&sc),
+            sc.robot.limits(),
+            q,
+        )));
         let handle = start_queries(model.clone(), chans)?;
         let d = Daemon::new(sess, store, wiring(model), q.to_vec(), x.to_vec())?;
         Ok((d, handle))
@@ -536,7 +605,7 @@ fn run(
 fn ready_status(d: &Daemon, prefix: &str) -> String {
     format!(
         "learning: epoch {}, {} samples, prefix '{prefix}'",
-        d.sess.gb.epoch(),
-        d.sess.gb.samples(),
+        d.sess.learner.epoch(),
+        d.sess.learner.samples(),
     )
 }

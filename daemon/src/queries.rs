@@ -1,10 +1,18 @@
 //! The query thread: serves IK/FK from the model snapshot the loop publishes
 //! (lock-free pointer swap, so queries never touch the loop's state), and
 //! forwards demo and control requests to the loop over bounded channels.
+//!
+//! Solvers: the LLM of a branch (a direct inverse: one evaluation, one
+//! solution branch, no forward model) and, with an associative learner, the
+//! OARBF through its output-feedback loop (Fig. 5.1.2): IK from a previous
+//! posture, FK from a starting position. The default solver is the OARBF
+//! when there is one, else the active branch's LLM.
 
+use crate::learner::Learner;
 use anyhow::{anyhow, Result};
 use arc_swap::ArcSwap;
 use babble::llm::{Llm, Scratch};
+use babble::oarbf::{Oarbf, Query, QueryParams};
 use babble::protocol::services::{self, ANSWER, CONTROL, DEMO, FK, IK, QUERY};
 use babble::protocol::validate::{validate, Control, Limits, Valid};
 use babble::protocol::{
@@ -19,10 +27,116 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
+/// One solution branch as queries see it.
+pub struct BranchModel {
+    /// Home posture (rad).
+    pub q_home: Vec<f64>,
+    pub llm: Llm,
+}
+
 /// What queries are answered from; replaced wholesale by the loop.
 pub struct Model {
-    pub llm: Llm,
+    pub branches: Vec<Arc<BranchModel>>,
+    /// The exploring branch.
+    pub active: usize,
+    pub net: Option<Arc<Oarbf>>,
+    pub query: QueryParams,
     pub joint_limits: Vec<[f64; 2]>,
+    /// The robot's latest measured posture (rad); empty before the first
+    /// state.
+    pub q_now: Vec<f64>,
+}
+
+impl Model {
+    /// A snapshot of the learner. Branches that did not change since
+    /// `prev` (all but the active one and the one active in `prev`) are
+    /// shared with it, not copied.
+    pub fn of(
+        learner: &Learner,
+        prev: Option<&Model>,
+        query: QueryParams,
+        joint_limits: &[[f64; 2]],
+        q_now: &[f64],
+    ) -> Model {
+        let fresh = |q: &[f64], llm: &Llm| {
+            Arc::new(BranchModel {
+                q_home: q.to_vec(),
+                llm: llm.clone(),
+            })
+        };
+        let (branches, active, net) = match learner {
+            Learner::Single(gb) => (vec![fresh(&[], gb.llm())], 0, None),
+            Learner::Assoc(a) => {
+                let keep = prev.filter(|p| p.branches.len() == a.branches().len());
+                let branches = a
+                    .branches()
+                    .iter()
+                    .enumerate()
+                    .map(|(k, b)| match keep {
+                        Some(p) if k != a.active() && k != p.active => p.branches[k].clone(),
+                        _ => fresh(&b.q_home, b.gb.llm()),
+                    })
+                    .collect();
+                (branches, a.active(), Some(Arc::new(a.net().clone())))
+            }
+        };
+        Model {
+            branches,
+            active,
+            net,
+            query,
+            joint_limits: joint_limits.to_vec(),
+            q_now: q_now.to_vec(),
+        }
+    }
+
+    /// The branch whose home posture is nearest to `q`, each joint scaled
+    /// by its range (the branch an answer lies in).
+    fn nearest_branch(&self, q: &[f64]) -> usize {
+        let d = |h: &[f64]| -> f64 {
+            h.iter()
+                .zip(q)
+                .zip(&self.joint_limits)
+                .map(|((a, b), [lo, hi])| ((a - b) / (hi - lo)).powi(2))
+                .sum()
+        };
+        (0..self.branches.len())
+            .min_by(|&a, &b| d(&self.branches[a].q_home).total_cmp(&d(&self.branches[b].q_home)))
+            .unwrap_or(0)
+    }
+
+    /// Whether `x` (m) lies more than 2r from every branch's prototypes.
+    fn outside_learned(&self, x: &[f64]) -> Option<f64> {
+        let d = self
+            .branches
+            .iter()
+            .filter_map(|b| b.llm.nearest_distance(x).ok())
+            .fold(f64::INFINITY, f64::min);
+        let r = self.branches[self.active].llm.radius();
+        (d > 2.0 * r).then_some(d)
+    }
+}
+
+/// Scratch space of the query thread: nothing is allocated per query
+/// (the OARBF buffers grow only when the net outgrows them).
+pub struct Scratches {
+    llm: Scratch,
+    net: Query,
+    q: Vec<f64>,
+    x: Vec<f64>,
+    start: Vec<f64>,
+}
+
+impl Scratches {
+    pub fn new(joints: usize, dim: usize) -> Self {
+        Scratches {
+            llm: Scratch::default(),
+            net: Query::new(QueryParams::default(), joints + dim, 1024),
+            q: vec![0.0; joints],
+            x: vec![0.0; dim],
+            start: vec![0.0; joints.max(dim)],
+        }
+    }
 }
 
 pub type SharedModel = Arc<ArcSwap<Model>>;
@@ -87,57 +201,141 @@ pub fn demo_verdict(kind: u32, error_m: f64, nd: f64, nnd: f64, reason: &str) ->
     }
 }
 
-/// IK by the LLM: Ĝ(x*) clamped to the joint limits. The LLM is a direct
-/// inverse (one evaluation, no iteration, one branch) and has no forward
-/// model, so the predicted position is NaN until the OARBF (issue #5).
-fn ik(model: &Model, v: Valid, scratch: &mut Scratch, out: &mut [f64]) -> KinematicsAnswer {
-    let Valid::Ik {
-        x,
-        solver: s,
-        branch,
-        ..
-    } = v
-    else {
-        unreachable!()
-    };
-    if s == solver::OARBF {
-        return kin_answer(
-            answer::UNAVAILABLE,
-            "the OARBF solver is not in this build yet (issue #5); use the LLM",
-        );
-    }
-    if let Some(b) = branch.filter(|&b| b != 0) {
-        return kin_answer(
-            answer::REJECTED,
-            &format!("no branch {b}: this daemon has one solution branch (0)"),
-        );
-    }
-    let m = model.llm.output_dim();
-    if model
-        .llm
-        .predict_into(x.as_slice(), &mut out[..m], scratch)
-        .is_err()
-    {
-        return kin_answer(answer::REJECTED, "target has the wrong dimension");
-    }
-    babble::babbling::clamp_to_limits(&mut out[..m], &model.joint_limits);
-    let mut a = kin_answer(answer::OK, "");
-    a.joints = m as u32;
-    a.q[..m].copy_from_slice(&out[..m]);
-    a.dim = x.as_slice().len() as u32;
-    a.iterations = 1;
-    a.converged = 1;
-    let d = model
-        .llm
-        .nearest_distance(x.as_slice())
-        .unwrap_or(f64::INFINITY);
-    if d > 2.0 * model.llm.radius() {
+fn outside_note(model: &Model, a: &mut KinematicsAnswer, x: &[f64]) {
+    if let Some(d) = model.outside_learned(x) {
         a.outside_learned = 1;
         a.reason = Text::new(&format!(
             "target is {:.0} mm from the nearest learned prototype: the answer is an extrapolation",
             d * 1e3
         ));
     }
+}
+
+/// IK (answer in rad, clamped to the joint limits). LLM: Ĝ(x*) of the
+/// requested branch (default the active one), one evaluation, no predicted
+/// position (NaN). OARBF: the feedback loop from the request's posture, or
+/// else the requested branch's home posture, or else the robot's current
+/// posture; the answer carries the net's predicted position, its iterations
+/// and convergence, and the branch whose home is nearest to it.
+fn ik(model: &Model, v: Valid, s: &mut Scratches) -> KinematicsAnswer {
+    let Valid::Ik {
+        x,
+        from,
+        solver: want,
+        branch,
+    } = v
+    else {
+        unreachable!()
+    };
+    let x = x.as_slice();
+    let nb = model.branches.len();
+    if let Some(b) = branch.filter(|&b| b as usize >= nb) {
+        return kin_answer(
+            answer::REJECTED,
+            &format!("no branch {b}: there are {nb} (babblectl home list)"),
+        );
+    }
+    let use_net = match (want, &model.net) {
+        (solver::OARBF, None) => {
+            return kin_answer(
+                answer::UNAVAILABLE,
+                "no OARBF: this scenario has no [oarbf] section; use --solver llm",
+            )
+        }
+        (solver::LLM, _) => None,
+        (_, net) => net.as_deref(),
+    };
+    let m = model.joint_limits.len();
+    let mut a = kin_answer(answer::OK, "");
+    a.joints = m as u32;
+    a.dim = x.len() as u32;
+    match use_net {
+        None => {
+            let b = branch.map_or(model.active, |b| b as usize);
+            if model.branches[b]
+                .llm
+                .predict_into(x, &mut s.q[..m], &mut s.llm)
+                .is_err()
+            {
+                return kin_answer(answer::REJECTED, "target has the wrong dimension");
+            }
+            a.iterations = 1;
+            a.converged = 1;
+            a.solver = solver::LLM;
+            a.branch = b as u32;
+        }
+        Some(net) => {
+            let start: &[f64] = match (from, branch) {
+                (Some(q), _) => {
+                    s.start[..m].copy_from_slice(q.as_slice());
+                    &s.start[..m]
+                }
+                (None, Some(b)) => &model.branches[b as usize].q_home,
+                (None, None) if model.q_now.len() == m => &model.q_now,
+                (None, None) => &model.branches[model.active].q_home,
+            };
+            s.net.params = model.query;
+            let n = x.len();
+            let o = match s.net.ik(net, x, start, &mut s.q[..m], &mut s.x[..n]) {
+                Ok(o) => o,
+                Err(e) => return kin_answer(answer::REJECTED, &e.to_string()),
+            };
+            a.x[..n].copy_from_slice(&s.x[..n]);
+            a.iterations = o.iterations as u32;
+            a.converged = o.converged as u32;
+            a.solver = solver::OARBF;
+            if !o.converged {
+                a.reason = Text::new(&format!(
+                    "feedback loop stopped after {} iterations, {:.1} mm from the target (not converged)",
+                    o.iterations,
+                    o.residual * 1e3
+                ));
+            }
+        }
+    }
+    babble::babbling::clamp_to_limits(&mut s.q[..m], &model.joint_limits);
+    a.q[..m].copy_from_slice(&s.q[..m]);
+    if a.solver == solver::OARBF {
+        a.branch = model.nearest_branch(&s.q[..m]) as u32;
+    }
+    if a.reason.as_string().is_empty() {
+        outside_note(model, &mut a, x);
+    }
+    a
+}
+
+/// FK through the OARBF feedback loop, from the position the robot
+/// observed at the most similar learned posture (the task half of the unit
+/// nearest in joint space). The answer: the position (m), the net's own
+/// reconstruction of the posture, iterations, convergence.
+fn fk(model: &Model, v: Valid, s: &mut Scratches) -> KinematicsAnswer {
+    let Valid::Fk(q) = v else { unreachable!() };
+    let Some(net) = model.net.as_deref() else {
+        return kin_answer(
+            answer::UNAVAILABLE,
+            "FK needs the OARBF: this scenario has no [oarbf] section (the LLM learns only the inverse)",
+        );
+    };
+    let (n, m) = (net.input_dim(), net.joints());
+    let q = q.as_slice();
+    s.net.params = model.query;
+    let r = net.nearest_position(q, &mut s.start[..n]).and_then(|_| {
+        s.net
+            .fk(net, q, &s.start[..n], &mut s.x[..n], &mut s.q[..m])
+    });
+    let o = match r {
+        Ok(o) => o,
+        Err(e) => return kin_answer(answer::REJECTED, &e.to_string()),
+    };
+    let mut a = kin_answer(answer::OK, "");
+    a.joints = m as u32;
+    a.dim = n as u32;
+    a.q[..m].copy_from_slice(&s.q[..m]);
+    a.x[..n].copy_from_slice(&s.x[..n]);
+    a.iterations = o.iterations as u32;
+    a.converged = o.converged as u32;
+    a.solver = solver::OARBF;
+    a.branch = model.nearest_branch(q) as u32;
     a
 }
 
@@ -213,8 +411,7 @@ pub fn run(
         joint_limits: &joint_limits,
         workspace: &workspace,
     };
-    let mut scratch = Scratch::default();
-    let mut out = vec![0.0; joint_limits.len()];
+    let mut scratch = Scratches::new(joint_limits.len(), workspace.len());
     let mut waiting: Vec<(
         u64,
         ActiveRequest<ipc::Service, Position, (), DemoVerdict, ()>,
@@ -228,7 +425,7 @@ pub fn run(
         let mut sent = false;
         while let Some(req) = ik_srv.receive().map_err(|e| anyhow!("ik receive: {e:?}"))? {
             let a = match validate(&*req, &limits) {
-                Ok(v) => ik(&model.load(), v, &mut scratch, &mut out),
+                Ok(v) => ik(&model.load(), v, &mut scratch),
                 Err(e) => kin_answer(answer::REJECTED, &e.to_string()),
             };
             req.send_copy(a).map_err(|e| anyhow!("ik answer: {e:?}"))?;
@@ -236,10 +433,7 @@ pub fn run(
         }
         while let Some(req) = fk_srv.receive().map_err(|e| anyhow!("fk receive: {e:?}"))? {
             let a = match validate(&*req, &limits) {
-                Ok(_) => kin_answer(
-                    answer::UNAVAILABLE,
-                    "FK needs the OARBF network (issue #5): the LLM learns only the inverse",
-                ),
+                Ok(v) => fk(&model.load(), v, &mut scratch),
                 Err(e) => kin_answer(answer::REJECTED, &e.to_string()),
             };
             req.send_copy(a).map_err(|e| anyhow!("fk answer: {e:?}"))?;

@@ -15,6 +15,7 @@ pub struct Replayed {
     pub observations: usize,
     pub demos: usize,
     pub goal_edits: usize,
+    pub home_requests: usize,
 }
 
 pub fn replay(sess: &mut Session, records: &[Record]) -> Result<Replayed> {
@@ -32,11 +33,11 @@ pub fn replay(sess: &mut Session, records: &[Record]) -> Result<Replayed> {
                          move the state directory aside, or restore the scenario"
                     );
                 }
-                if x.len() != sess.gb.llm().input_dim() {
+                if x.len() != sess.gb().llm().input_dim() {
                     bail!(
                         "record {k}: observation of dimension {}, the learner's is {}",
                         x.len(),
-                        sess.gb.llm().input_dim()
+                        sess.gb().llm().input_dim()
                     );
                 }
                 sess.observe(x)
@@ -53,17 +54,22 @@ pub fn replay(sess: &mut Session, records: &[Record]) -> Result<Replayed> {
             // Logged before they were applied: one that was refused then
             // is refused again now, identically.
             Record::AddGoal { x } => {
-                let _ = sess.gb.add_goal(x);
+                let _ = sess.gb_mut().add_goal(x);
                 r.goal_edits += 1;
             }
             Record::RemoveGoal { index } => {
-                let _ = sess.gb.remove_goal(*index as usize);
+                let _ = sess.gb_mut().remove_goal(*index as usize);
                 r.goal_edits += 1;
+            }
+            Record::SetHome { name, q } => {
+                let _ = sess.request_home(name, q);
+                r.home_requests += 1;
             }
         }
         r.records += 1;
     }
-    // Strategy events were logged when they first happened.
-    let _ = sess.gb.take_events();
+    // Strategy and branch events were logged when they first happened.
+    let _ = sess.gb_mut().take_events();
+    let _ = sess.take_branch_events();
     Ok(r)
 }

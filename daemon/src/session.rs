@@ -5,15 +5,24 @@
 //! goals get one noise-free try and a novelty verdict (§4.2); a novel one
 //! starts the extrinsic phase (the learner's strategy, §4.1).
 //!
+//! With an associative learner (scenario `[oarbf]`), solution branches
+//! change only at epoch ends: a scheduled branch (scenario `[[branches]]`,
+//! each explored for its `epochs` before the next starts) or a client's
+//! `set home`. A branch that does not exist yet first sends the arm to its
+//! home posture (one noise-free command, not trained on) to observe x_home,
+//! then starts exploring from there.
+//!
 //! No IPC here: the loop asks for the next command and reports what the
 //! robot observed. The same sequence of learner calls as the offline runner
 //! makes, so a lockstep run reproduces the runner's numbers.
 
+use crate::learner::Learner;
+use babble::associative::AssociativeError;
 use babble::protocol::mode;
 use babble::stats::distance as dist;
 use babble::stats::rmse;
 use babble::strategy::DemoVerdict;
-use babble::{BabbleError, GoalBabbling};
+use babble::GoalBabbling;
 use std::collections::VecDeque;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -22,6 +31,37 @@ enum Phase {
     Validate(usize),
     Test(usize),
     Demo,
+    /// The arm goes to a new branch's home posture to observe x_home.
+    Home,
+}
+
+/// Most solution branches a daemon keeps.
+pub const MAX_BRANCHES: usize = 16;
+/// Two home postures closer than this in every joint (rad) are the same.
+pub const SAME_HOME_RAD: f64 = 1e-3;
+
+/// A branch of the scenario's schedule: explored for `epochs` of its own
+/// before the next one starts (0: until a client switches).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScheduledBranch {
+    pub name: String,
+    pub home: Vec<f64>,
+    pub epochs: u64,
+}
+
+/// A branch change waiting for the epoch end.
+#[derive(Debug, Clone, PartialEq)]
+enum HomeChange {
+    Switch(usize),
+    New { name: String, q: Vec<f64> },
+}
+
+/// Why a `set home` request was not taken.
+#[derive(Debug, Clone, PartialEq)]
+pub enum HomeRefused {
+    /// The learner has no solution branches (no `[oarbf]`).
+    Unavailable(String),
+    Rejected(String),
 }
 
 /// A demonstrated goal waiting for its try; `id` identifies the request.
@@ -47,8 +87,13 @@ pub enum Event {
 }
 
 pub struct Session {
-    pub gb: GoalBabbling,
+    pub learner: Learner,
     test: Vec<Vec<f64>>,
+    schedule: Vec<ScheduledBranch>,
+    pending_home: Option<HomeChange>,
+    /// What happened to the branches (for logs and status), drained by
+    /// [`Session::take_branch_events`].
+    branch_events: Vec<String>,
     phase: Phase,
     val_errors: Vec<f64>,
     test_errors: Vec<f64>,
@@ -63,11 +108,14 @@ pub struct Session {
 }
 
 impl Session {
-    pub fn new(gb: GoalBabbling, test: Vec<Vec<f64>>) -> Self {
-        let m = gb.llm().output_dim();
+    pub fn new(learner: Learner, test: Vec<Vec<f64>>, schedule: Vec<ScheduledBranch>) -> Self {
+        let m = learner.gb().llm().output_dim();
         Session {
-            gb,
+            learner,
             test,
+            schedule,
+            pending_home: None,
+            branch_events: Vec::new(),
             phase: Phase::Babble,
             val_errors: Vec::new(),
             test_errors: Vec::new(),
@@ -96,7 +144,116 @@ impl Session {
     /// snapshot of it plus the log after it reproduce the session: a safe
     /// point with no demonstration queued or under way.
     pub fn can_snapshot(&self) -> bool {
-        self.at_safe_point() && self.demos.is_empty() && self.current_demo.is_none()
+        self.at_safe_point()
+            && self.demos.is_empty()
+            && self.current_demo.is_none()
+            && self.pending_home.is_none()
+    }
+
+    /// The exploring learner (the active branch's).
+    pub fn gb(&self) -> &GoalBabbling {
+        self.learner.gb()
+    }
+
+    pub fn gb_mut(&mut self) -> &mut GoalBabbling {
+        self.learner.gb_mut()
+    }
+
+    pub fn has_branch_events(&self) -> bool {
+        !self.branch_events.is_empty()
+    }
+
+    /// Branch events since the last call.
+    pub fn take_branch_events(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.branch_events)
+    }
+
+    /// `set home` (§5.3): start or switch to the solution branch of home
+    /// posture `q` (rad, within the joint limits: validated). A `name` of an
+    /// existing branch picks it (its home must be `q`); an empty name picks
+    /// the branch whose home is `q`; otherwise a new branch starts, named
+    /// `name` or `home-K`. The change happens at the end of the current
+    /// epoch; a later request replaces a pending one. Returns what will
+    /// happen, for the operator.
+    pub fn request_home(&mut self, name: &str, q: &[f64]) -> Result<String, HomeRefused> {
+        let epoch = self.learner.epoch() + 1;
+        let Some(a) = self.learner.assoc() else {
+            return Err(HomeRefused::Unavailable(
+                "one solution branch only: several need a scenario with [oarbf] (and a fresh state directory)".into(),
+            ));
+        };
+        let same = |h: &[f64]| {
+            h.len() == q.len() && h.iter().zip(q).all(|(a, b)| (a - b).abs() <= SAME_HOME_RAD)
+        };
+        let found = if name.is_empty() {
+            a.branches().iter().position(|b| same(&b.q_home))
+        } else {
+            a.find(name)
+        };
+        let change = match found {
+            Some(b) => {
+                let br = &a.branches()[b];
+                if !same(&br.q_home) {
+                    return Err(HomeRefused::Rejected(format!(
+                        "branch {:?} has another home posture (babblectl home list); pick another name",
+                        br.name
+                    )));
+                }
+                HomeChange::Switch(b)
+            }
+            None => {
+                if a.branches().len() >= MAX_BRANCHES {
+                    return Err(HomeRefused::Rejected(format!(
+                        "{MAX_BRANCHES} branches exist already (the most a daemon keeps); switch to one of them"
+                    )));
+                }
+                let name = if name.is_empty() {
+                    (a.branches().len()..)
+                        .map(|k| format!("home-{k}"))
+                        .find(|n| a.find(n).is_none())
+                        .expect("some name is free")
+                } else {
+                    name.to_string()
+                };
+                HomeChange::New {
+                    name,
+                    q: q.to_vec(),
+                }
+            }
+        };
+        let reason = match &change {
+            HomeChange::Switch(b) if *b == a.active() => {
+                format!("branch {} ({:?}) explores already", b, a.branches()[*b].name)
+            }
+            HomeChange::Switch(b) => format!(
+                "switching to branch {b} ({:?}) at the end of epoch {epoch}",
+                a.branches()[*b].name
+            ),
+            HomeChange::New { name, .. } => format!(
+                "new branch {} ({name:?}): at the end of epoch {epoch} the arm goes to its home posture, then explores from it",
+                a.branches().len()
+            ),
+        };
+        self.pending_home = match change {
+            HomeChange::Switch(b) if b == a.active() => None,
+            c => Some(c),
+        };
+        Ok(reason)
+    }
+
+    /// The schedule's next branch, once the active one has explored its
+    /// epochs and the next has not started.
+    fn scheduled_change(&self) -> Option<HomeChange> {
+        let a = self.learner.assoc()?;
+        let active = &a.branches()[a.active()];
+        let k = self.schedule.iter().position(|s| s.name == active.name)?;
+        let (cur, next) = (&self.schedule[k], self.schedule.get(k + 1)?);
+        (cur.epochs > 0 && active.gb.epoch() >= cur.epochs && a.find(&next.name).is_none()).then(
+            || HomeChange::New {
+                name: next.name.clone(),
+                q: next.home.clone(),
+            },
+        )
     }
 
     /// Demonstrations queued or under way.
@@ -111,10 +268,13 @@ impl Session {
 
     /// The next command (radians) and what it is for (`protocol::mode`).
     pub fn next_command(&mut self) -> (&[f64], u32) {
-        if self.phase == Phase::Babble && !self.gb.pending_is_evaluation() {
+        if self.phase == Phase::Babble && !self.gb().pending_is_evaluation() {
             if let Some(d) = self.demos.pop_front() {
                 self.phase = Phase::Demo;
-                self.command = self.gb.estimate(&d.goal).expect("demo goals are validated");
+                self.command = self
+                    .gb()
+                    .estimate(&d.goal)
+                    .expect("demo goals are validated");
                 self.current_demo = Some(d);
                 self.command_mode = mode::EXPLOIT;
                 return (&self.command, self.command_mode);
@@ -122,24 +282,30 @@ impl Session {
         }
         match self.phase {
             Phase::Babble => {
-                let q = self.gb.next_command();
+                let q = self.learner.next_command();
                 self.command.copy_from_slice(q);
-                self.command_mode = if self.gb.pending_is_evaluation() {
+                self.command_mode = if self.gb().pending_is_evaluation() {
                     mode::EXPLOIT
                 } else {
                     mode::SAMPLE
                 };
             }
             Phase::Validate(i) => {
-                let g = self.gb.goals()[i].clone();
-                self.command = self.gb.estimate(&g).expect("goals are validated");
+                let g = self.gb().goals()[i].clone();
+                self.command = self.gb().estimate(&g).expect("goals are validated");
                 self.command_mode = mode::EXPLOIT;
             }
             Phase::Test(i) => {
                 self.command = self
-                    .gb
+                    .gb()
                     .estimate(&self.test[i])
                     .expect("goals are validated");
+                self.command_mode = mode::EXPLOIT;
+            }
+            Phase::Home => {
+                if let Some(HomeChange::New { q, .. }) = &self.pending_home {
+                    self.command.copy_from_slice(q);
+                }
                 self.command_mode = mode::EXPLOIT;
             }
             Phase::Demo => {}
@@ -148,10 +314,10 @@ impl Session {
     }
 
     /// What the robot observed (metres) after the last command.
-    pub fn observe(&mut self, x: &[f64]) -> Result<Option<Event>, BabbleError> {
+    pub fn observe(&mut self, x: &[f64]) -> Result<Option<Event>, AssociativeError> {
         match self.phase {
             Phase::Babble => {
-                if self.gb.observe(x)?.epoch_done {
+                if self.learner.observe(x)?.epoch_done {
                     self.val_errors.clear();
                     self.test_errors.clear();
                     self.phase = Phase::Validate(0);
@@ -159,8 +325,8 @@ impl Session {
                 Ok(None)
             }
             Phase::Validate(i) => {
-                self.val_errors.push(dist(x, &self.gb.goals()[i]));
-                if i + 1 < self.gb.goals().len() {
+                self.val_errors.push(dist(x, &self.gb().goals()[i]));
+                if i + 1 < self.gb().goals().len() {
                     self.phase = Phase::Validate(i + 1);
                     Ok(None)
                 } else if !self.test.is_empty() {
@@ -183,30 +349,62 @@ impl Session {
                 self.phase = Phase::Babble;
                 let d = self.current_demo.take().expect("a demo try was under way");
                 let error_m = dist(x, &d.goal);
-                let verdict = self.gb.judge_demo(&d.goal, error_m)?;
+                let verdict = self.gb_mut().judge_demo(&d.goal, error_m)?;
                 Ok(Some(Event::Demo {
                     id: d.id,
                     goal: d.goal,
                     verdict,
                 }))
             }
+            Phase::Home => {
+                self.phase = Phase::Babble;
+                let Some(HomeChange::New { name, q }) = self.pending_home.take() else {
+                    unreachable!("the home phase serves a new branch")
+                };
+                let a = self.learner.assoc_mut().expect("branches are associative");
+                let b = a.add_branch(&name, &q, x)?;
+                a.switch_to(b)?;
+                self.branch_events.push(format!(
+                    "branch {b} ({name:?}) started at home posture {q:?} rad, x_home {x:?} m"
+                ));
+                Ok(None)
+            }
         }
     }
 
-    fn finish_epoch(&mut self) -> Result<Option<Event>, BabbleError> {
-        self.gb.end_epoch(&self.val_errors)?;
+    fn finish_epoch(&mut self) -> Result<Option<Event>, AssociativeError> {
+        self.learner.end_epoch(&self.val_errors)?;
         self.val_rmse_m = rmse(&self.val_errors);
         self.test_rmse_m = if self.test_errors.is_empty() {
             f64::NAN
         } else {
             rmse(&self.test_errors)
         };
-        self.curve
-            .push([self.gb.epoch() as f64, self.val_rmse_m, self.test_rmse_m]);
+        self.curve.push([
+            self.learner.epoch() as f64,
+            self.val_rmse_m,
+            self.test_rmse_m,
+        ]);
         self.phase = Phase::Babble;
+        if self.pending_home.is_none() {
+            self.pending_home = self.scheduled_change();
+        }
+        match self.pending_home.clone() {
+            Some(HomeChange::Switch(b)) => {
+                self.pending_home = None;
+                let a = self.learner.assoc_mut().expect("branches are associative");
+                a.switch_to(b)?;
+                self.branch_events.push(format!(
+                    "switched to branch {b} ({:?})",
+                    a.branches()[b].name
+                ));
+            }
+            Some(HomeChange::New { .. }) => self.phase = Phase::Home,
+            None => {}
+        }
         Ok(Some(Event::Epoch {
-            epoch: self.gb.epoch(),
-            samples: self.gb.samples(),
+            epoch: self.learner.epoch(),
+            samples: self.learner.samples(),
             val_rmse_m: self.val_rmse_m,
             test_rmse_m: self.test_rmse_m,
         }))

@@ -19,6 +19,8 @@ pub enum AssociativeError {
     Oarbf(#[from] OarbfError),
     #[error("no branch {0}: there are {1}")]
     NoBranch(usize, usize),
+    #[error("a branch named {0:?} exists already")]
+    Duplicate(String),
 }
 
 /// One solution branch: its home posture and its learner.
@@ -37,6 +39,13 @@ pub struct AssociativeGb {
     branches: Vec<Branch>,
     active: usize,
     net: Oarbf,
+    /// What a branch added later starts with: the learning parameters, the
+    /// joint limits (rad), the training goals given at construction (m)
+    /// and the run's seed.
+    params: LearningParams,
+    limits: Limits,
+    goals: Vec<Vec<f64>>,
+    seed: u64,
 }
 
 impl AssociativeGb {
@@ -57,25 +66,71 @@ impl AssociativeGb {
             return Err(BabbleError::Setup("at least one home posture is needed".into()).into());
         };
         let net = Oarbf::new(task_bounds, &limits, &first.2, &first.1, beta_x, params.eta)?;
-        let mut branches = Vec::with_capacity(homes.len());
-        for (k, (name, q, x)) in homes.iter().enumerate() {
-            let s = Rng::derive(seed, &[k as u64]).next_u64();
-            let (mut gb, _) =
-                GoalBabbling::new(params.clone(), limits.clone(), q, x, goals.clone(), s)?;
-            gb.set_sample_log(true);
-            branches.push(Branch {
-                name: name.clone(),
-                q_home: q.clone(),
-                x_home: x.clone(),
-                gb,
-                started: k == 0,
-            });
-        }
-        Ok(AssociativeGb {
-            branches,
+        let mut a = AssociativeGb {
+            branches: Vec::with_capacity(homes.len()),
             active: 0,
             net,
-        })
+            params,
+            limits,
+            goals,
+            seed,
+        };
+        for (name, q, x) in homes {
+            a.push_branch(name, q, x)?;
+        }
+        a.branches[0].started = true;
+        Ok(a)
+    }
+
+    fn push_branch(&mut self, name: &str, q: &[f64], x: &[f64]) -> Result<usize, AssociativeError> {
+        if self.find(name).is_some() {
+            return Err(AssociativeError::Duplicate(name.to_string()));
+        }
+        let k = self.branches.len();
+        let s = Rng::derive(self.seed, &[k as u64]).next_u64();
+        let (mut gb, _) = GoalBabbling::new(
+            self.params.clone(),
+            self.limits.clone(),
+            q,
+            x,
+            self.goals.clone(),
+            s,
+        )?;
+        gb.set_sample_log(true);
+        self.branches.push(Branch {
+            name: name.to_string(),
+            q_home: q.to_vec(),
+            x_home: x.to_vec(),
+            gb,
+            started: false,
+        });
+        Ok(k)
+    }
+
+    /// A new solution branch at home posture `q_home` (rad), where the robot
+    /// observed `x_home` (m); it explores once [`switch_to`](Self::switch_to)
+    /// selects it. Same parameters, training goals and seed stream rule as
+    /// the branches given to [`new`](Self::new). Returns its index.
+    pub fn add_branch(
+        &mut self,
+        name: &str,
+        q_home: &[f64],
+        x_home: &[f64],
+    ) -> Result<usize, AssociativeError> {
+        self.push_branch(name, q_home, x_home)
+    }
+
+    /// The branch named `name`.
+    pub fn find(&self, name: &str) -> Option<usize> {
+        self.branches.iter().position(|b| b.name == name)
+    }
+
+    /// Epochs and samples over all branches.
+    pub fn epochs_total(&self) -> u64 {
+        self.branches.iter().map(|b| b.gb.epoch()).sum()
+    }
+    pub fn samples_total(&self) -> u64 {
+        self.branches.iter().map(|b| b.gb.samples()).sum()
     }
 
     pub fn net(&self) -> &Oarbf {
@@ -217,5 +272,20 @@ mod tests {
             a.branches()[0].gb.llm().len() + a.branches()[1].gb.llm().len()
         );
         assert!(a.switch_to(2).is_err());
+        // A branch added later: its home unit joins the net when it starts.
+        let side = vec![1.0, 0.6];
+        let units = a.net().units();
+        let k = a.add_branch("side", &side, &fk(&side)).unwrap();
+        assert_eq!((k, a.net().units()), (2, units));
+        assert_eq!(a.find("side"), Some(2));
+        assert!(matches!(
+            a.add_branch("up", &side, &fk(&side)),
+            Err(AssociativeError::Duplicate(_))
+        ));
+        a.switch_to(2).unwrap();
+        assert_eq!((a.active(), a.net().units()), (2, units + 1));
+        let before = a.epochs_total();
+        run(&mut a, 1);
+        assert_eq!(a.epochs_total(), before + 1);
     }
 }

@@ -238,6 +238,46 @@ impl Oarbf {
         }
     }
 
+    /// A starting position for FK when the caller has none (m): the task
+    /// half of the centre of the unit nearest to `q` in normalised joint
+    /// space. Each centre is a sample the robot observed, so this is the
+    /// position measured at the most similar posture learned.
+    pub fn nearest_position(&self, q: &[f64], x_out: &mut [f64]) -> Result<(), OarbfError> {
+        if q.len() != self.m || x_out.len() != self.n {
+            return Err(OarbfError::Dimension {
+                what: "q / x_out",
+                got: q.len() + x_out.len(),
+                expected: self.m + self.n,
+            });
+        }
+        if q.iter().any(|v| !v.is_finite()) {
+            return Err(OarbfError::NonFinite {
+                what: "q",
+                values: q.to_vec(),
+            });
+        }
+        let d = self.n + self.m;
+        let mut best = (f64::INFINITY, 0);
+        for (i, c) in self.centres.chunks_exact(d).enumerate() {
+            let mut s = 0.0;
+            for (k, v) in q.iter().enumerate() {
+                let u = 2.0 * (v - self.lo[self.n + k])
+                    / (self.hi[self.n + k] - self.lo[self.n + k])
+                    - 1.0;
+                let t = u - c[self.n + k];
+                s += t * t;
+            }
+            if s < best.0 {
+                best = (s, i);
+            }
+        }
+        let c = &self.centres[best.1 * d..best.1 * d + self.n];
+        for k in 0..self.n {
+            x_out[k] = self.denormalise(k, c[k]);
+        }
+        Ok(())
+    }
+
     /// z = [x, q] normalised to [−1, 1] (for the offline baseline).
     pub fn normalised(&self, x: &[f64], q: &[f64]) -> Vec<f64> {
         let mut z = vec![0.0; self.n + self.m];

@@ -16,6 +16,16 @@ const HEADER: usize = 8 + 4 + 4 + 8 + 4;
 #[repr(u32)]
 pub enum Kind {
     GoalBabbling = 1,
+    /// Associative Goal Babbling: solution branches and their OARBF (#5).
+    AssociativeGb = 2,
+}
+
+/// The kind recorded in a state file's header, if it has a whole one.
+pub fn kind_of(bytes: &[u8]) -> Option<u32> {
+    if bytes.len() < HEADER || bytes[..8] != MAGIC {
+        return None;
+    }
+    Some(u32::from_le_bytes(bytes[12..16].try_into().ok()?))
 }
 
 #[derive(Debug, Error)]

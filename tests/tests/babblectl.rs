@@ -98,7 +98,8 @@ fn every_verb_against_a_running_daemon() {
         &["ik", "0.0", "0.6", "--from", &from, "--solver", "llm"],
     );
     assert_eq!(b["solver"], "llm");
-    // FK and the OARBF solver are not served yet: the daemon says so, exit 1.
+    // FK and the OARBF solver need an [oarbf] scenario (branches.rs): the
+    // daemon says so, exit 1.
     let o = ctl(
         &prefix,
         &["fk", "0", "0", "0", "0", "0", "0", "0", "0", "0", "0"],
@@ -149,7 +150,11 @@ fn every_verb_against_a_running_daemon() {
         &prefix,
         &["home", "set", &vec!["0.2"; 10].join(","), "--name", "b"],
     );
-    assert_eq!(code(&o), 1, "set-home is not served until #5");
+    assert_eq!(code(&o), 1, "one branch only without [oarbf]");
+    assert!(stderr(&o).contains("[oarbf]"), "{}", stderr(&o));
+    let l = json(&prefix, &["home", "list"]);
+    assert_eq!(l["branches"].as_array().unwrap().len(), 1, "{l}");
+    assert_eq!(l["branches"][0]["name"], "home", "{l}");
 
     // Plots: SVG files with the expected series.
     for (what, needle) in [

@@ -218,6 +218,9 @@ pub mod op {
     /// Goals from `index` on with their state: position, flags (goal_flag),
     /// selection score, latest error E(g) (m, NaN if none).
     pub const GOAL_INFO: u32 = 9;
+    /// Solution branch `index`: values = its home posture (rad), reason =
+    /// its name; REJECTED past the last branch.
+    pub const BRANCH_INFO: u32 = 10;
 }
 
 /// Bits of a goal's flags in a GOAL_INFO answer.

@@ -4,7 +4,7 @@
 //! loop validates states on its hot path).
 
 use super::messages::*;
-use super::{MAX_DIM, MAX_JOINTS, PROTOCOL_VERSION};
+use super::{Text, MAX_DIM, MAX_JOINTS, PROTOCOL_VERSION};
 use thiserror::Error;
 
 /// What the receiver knows about the robot (radians, metres).
@@ -51,6 +51,36 @@ pub enum ProtocolError {
     },
     #[error("unknown {what} code {code}")]
     Code { what: &'static str, code: u32 },
+    #[error("branch name: {0}")]
+    Name(&'static str),
+}
+
+/// Longest branch name (bytes).
+pub const MAX_NAME: usize = 32;
+
+/// A branch name: empty (the daemon picks one) or up to [`MAX_NAME`]
+/// ASCII letters, digits, `-`, `_` and `.`.
+fn name(t: &Text) -> Result<Text, ProtocolError> {
+    let end = t
+        .bytes
+        .iter()
+        .position(|&b| b == 0)
+        .unwrap_or(t.bytes.len());
+    if t.bytes[end..].iter().any(|&b| b != 0) {
+        return Err(ProtocolError::Name("bytes after its end (NUL)"));
+    }
+    if end > MAX_NAME {
+        return Err(ProtocolError::Name("longer than 32 bytes"));
+    }
+    if !t.bytes[..end]
+        .iter()
+        .all(|b| b.is_ascii_alphanumeric() || b"-_.".contains(b))
+    {
+        return Err(ProtocolError::Name(
+            "only ASCII letters, digits, '-', '_' and '.' are allowed",
+        ));
+    }
+    Ok(*t)
 }
 
 /// A fixed-capacity vector (no allocation).
@@ -105,9 +135,14 @@ pub enum Control {
     Pause,
     Resume,
     Save,
+    /// Start or switch to the solution branch of home posture `q` (rad);
+    /// `name` names a new branch or picks an existing one (empty: by `q`).
     SetHome {
         q: Joints,
+        name: Text,
     },
+    /// Branch `index`: its home posture and name.
+    BranchInfo(u32),
     AddGoal(Pos),
     RemoveGoal(u32),
     /// Paged from this goal index.
@@ -334,7 +369,9 @@ impl Received for ControlRequest {
             op::GOAL_INFO => Control::GoalInfo(self.index),
             op::SET_HOME => Control::SetHome {
                 q: joints("home posture", self.count, &self.values, l, true)?,
+                name: name(&self.name)?,
             },
+            op::BRANCH_INFO => Control::BranchInfo(self.index),
             op::ADD_GOAL => {
                 let n = count("goal", self.count, l.dim, MAX_DIM)?;
                 let mut x = [0.0; MAX_DIM];
@@ -397,6 +434,47 @@ mod tests {
             v => panic!("{v:?}"),
         }
         assert!(validate(&Position::new(&[0.2, 0.3]), &l).is_ok());
+    }
+
+    #[test]
+    fn set_home_names_are_checked() {
+        let l = limits();
+        let req = |name: &str| ControlRequest {
+            version: PROTOCOL_VERSION,
+            op: op::SET_HOME,
+            count: 3,
+            index: 0,
+            values: {
+                let mut v = [0.0; MAX_JOINTS];
+                v[..3].copy_from_slice(&[0.1, -0.2, 1.0]);
+                v
+            },
+            name: Text::new(name),
+        };
+        for ok in ["", "curvature-up", "home_2.b"] {
+            match validate(&req(ok), &l) {
+                Ok(Valid::Control(Control::SetHome { q, name })) => {
+                    assert_eq!(q.as_slice(), &[0.1, -0.2, 1.0]);
+                    assert_eq!(name.as_string(), ok);
+                }
+                r => panic!("{ok:?}: {r:?}"),
+            }
+        }
+        for bad in ["a b", "x/y", "é", &"n".repeat(33)] {
+            assert!(
+                matches!(validate(&req(bad), &l), Err(ProtocolError::Name(_))),
+                "{bad:?}"
+            );
+        }
+        let mut r = req("ab");
+        r.name.bytes[5] = b'x';
+        assert!(matches!(validate(&r, &l), Err(ProtocolError::Name(_))));
+        let mut r = req("ab");
+        r.values[1] = 9.0;
+        assert!(matches!(
+            validate(&r, &l),
+            Err(ProtocolError::JointLimit { .. })
+        ));
     }
 
     #[test]
@@ -475,7 +553,9 @@ mod tests {
                 inw(x.as_slice()) && from.is_none_or(|q| inj(q.as_slice()))
             }
             Valid::Fk(q) => inj(q.as_slice()),
-            Valid::Control(Control::SetHome { q }) => inj(q.as_slice()),
+            Valid::Control(Control::SetHome { q, name }) => {
+                inj(q.as_slice()) && super::name(name).is_ok()
+            }
             Valid::Control(Control::AddGoal(x)) => inw(x.as_slice()),
             Valid::Control(_) => true,
         }
