@@ -60,6 +60,21 @@ pub struct QueryOutcome {
 /// Activations below e^−CUTOFF of the largest are exactly zero.
 const CUTOFF: f64 = 30.0;
 
+static PORTABLE_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// For benchmarks: `true` makes every net use the portable (SSE2) code
+/// even where AVX2 is available, to measure the two side by side.
+pub fn set_portable_only(on: bool) {
+    PORTABLE_ONLY.store(on, std::sync::atomic::Ordering::Relaxed);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[inline]
+fn use_avx2() -> bool {
+    !PORTABLE_ONLY.load(std::sync::atomic::Ordering::Relaxed)
+        && std::is_x86_feature_detected!("avx2")
+}
+
 /// Σ aᵢbᵢ with four partial sums (vectorisable).
 #[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -260,8 +275,8 @@ impl Oarbf {
     /// gradient step.
     fn activations(&self, z: &[f64], h: &mut Vec<f64>) {
         #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked just above).
+        if use_avx2() {
+            // SAFETY: the CPU has AVX2 (checked by use_avx2).
             return unsafe { self.activations_avx2(z, h) };
         }
         self.activations_body(z, h)
@@ -302,8 +317,8 @@ impl Oarbf {
     /// Eq. 5.3: ẑ = W h.
     fn output(&self, h: &[f64], zhat: &mut [f64]) {
         #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked just above).
+        if use_avx2() {
+            // SAFETY: the CPU has AVX2 (checked by use_avx2).
             return unsafe { self.output_avx2(h, zhat) };
         }
         self.output_body(h, zhat)
