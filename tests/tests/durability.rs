@@ -12,11 +12,14 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 const SCENARIO: &str = "sim/scenarios/planar10.toml";
+/// Associative learner: two scheduled branches, one OARBF (the test
+/// shortens the first branch's schedule).
+const BRANCHES: &str = "tests/scenarios/planar10-branches.toml";
 
-fn sim(prefix: &str, log: &Path) -> Proc {
+fn sim(sc: &str, prefix: &str, log: &Path) -> Proc {
     Proc(
         Command::new(bin("babble-sim", "babble-sim"))
-            .args(["serve", "--scenario", SCENARIO, "--prefix", prefix])
+            .args(["serve", "--scenario", sc, "--prefix", prefix])
             .args(["--lockstep", "--noise-m", "0"])
             .current_dir(workspace())
             .env("RUST_LOG", "info")
@@ -26,9 +29,9 @@ fn sim(prefix: &str, log: &Path) -> Proc {
     )
 }
 
-fn daemon(prefix: &str, state: &Path, epochs: u64, log: &Path) -> Command {
+fn daemon(sc: &str, prefix: &str, state: &Path, epochs: u64, log: &Path) -> Command {
     let mut c = Command::new(bin("babbled", "babbled"));
-    c.args(["--scenario", SCENARIO, "--prefix", prefix, "--lockstep"])
+    c.args(["--scenario", sc, "--prefix", prefix, "--lockstep"])
         .arg("--state-dir")
         .arg(state)
         .args(["--max-epochs", &epochs.to_string()])
@@ -39,8 +42,14 @@ fn daemon(prefix: &str, state: &Path, epochs: u64, log: &Path) -> Command {
     c
 }
 
-fn run_to_end(prefix: &str, state: &Path, epochs: u64, log: &Path) -> std::process::ExitStatus {
-    daemon(prefix, state, epochs, log).status().unwrap()
+fn run_to_end(
+    sc: &str,
+    prefix: &str,
+    state: &Path,
+    epochs: u64,
+    log: &Path,
+) -> std::process::ExitStatus {
+    daemon(sc, prefix, state, epochs, log).status().unwrap()
 }
 
 /// The newest snapshot in a state directory and its bytes.
@@ -69,11 +78,11 @@ fn resumed_samples(log: &str) -> u64 {
 }
 
 /// A reference: the uninterrupted run's final snapshot and sample commands.
-fn reference(dir: &TempDir, epochs: u64) -> (Vec<u8>, u64) {
+fn reference(sc: &str, dir: &TempDir, epochs: u64) -> (Vec<u8>, u64) {
     let prefix = unique_prefix("dur-ref");
-    let s = sim(&prefix, &dir.path().join("ref-sim.log"));
+    let s = sim(sc, &prefix, &dir.path().join("ref-sim.log"));
     let state = dir.path().join("ref-state");
-    assert!(run_to_end(&prefix, &state, epochs, &dir.path().join("ref.log")).success());
+    assert!(run_to_end(sc, &prefix, &state, epochs, &dir.path().join("ref.log")).success());
     let (_, bytes) = newest_snapshot(&state);
     (bytes, stop_sim(s, &dir.path().join("ref-sim.log")).samples)
 }
@@ -92,29 +101,54 @@ impl Lcg {
 
 #[test]
 fn kill_9_at_20_random_moments_loses_nothing() {
-    const EPOCHS: u64 = 400;
-    let dir = TempDir::new("kill9");
-    let (want, ref_samples) = reference(&dir, EPOCHS);
+    kill_9_at_20_random_moments(SCENARIO, 400, "kill9");
+}
+
+/// The same with solution branches: the kills fall before, during and
+/// after the second branch's start; the final learner (both branches' LLMs
+/// and the OARBF) equals the uninterrupted run's, byte for byte.
+#[test]
+fn kill_9_with_solution_branches_loses_nothing() {
+    // The second branch starts after 8 epochs, so that the kills fall
+    // before, during and after its start.
+    let dir = TempDir::new("kill9-branches-sc");
+    let text = std::fs::read_to_string(workspace().join(BRANCHES)).unwrap();
+    assert_eq!(text.matches("epochs = 100\n").count(), 1);
+    let sc = dir.path().join("branches.toml");
+    std::fs::write(&sc, text.replace("epochs = 100\n", "epochs = 8\n")).unwrap();
+    let log = kill_9_at_20_random_moments(sc.to_str().unwrap(), 60, "kill9-branches");
+    assert!(
+        log.contains("branch 1 (\"curvature-up\") started"),
+        "the second branch did not start during the killed runs"
+    );
+}
+
+/// Returns the killed runs' logs, concatenated.
+fn kill_9_at_20_random_moments(sc: &str, epochs: u64, tag: &str) -> String {
+    let dir = TempDir::new(tag);
+    let (want, ref_samples) = reference(sc, &dir, epochs);
 
     let prefix = unique_prefix("dur-kill");
     let sim_log = dir.path().join("sim.log");
-    let s = sim(&prefix, &sim_log);
+    let s = sim(sc, &prefix, &sim_log);
     let state = dir.path().join("state");
     let mut rng = Lcg(0x5eed_2026);
     let mut resumed_at = Vec::new();
+    let mut logs = String::new();
     for i in 0..20 {
         let log = dir.path().join(format!("run{i}.log"));
-        let mut child = daemon(&prefix, &state, EPOCHS, &log).spawn().unwrap();
+        let mut child = daemon(sc, &prefix, &state, epochs, &log).spawn().unwrap();
         let ms = rng.next_ms(100, 450);
         std::thread::sleep(Duration::from_millis(ms));
         assert!(
             child.try_wait().unwrap().is_none(),
-            "run {i} ended before its kill at {ms} ms: raise EPOCHS"
+            "run {i} ended before its kill at {ms} ms: raise the epochs"
         );
         child.kill().unwrap(); // SIGKILL
         child.wait().unwrap();
+        let text = std::fs::read_to_string(&log).unwrap();
+        logs.push_str(&text);
         if i > 0 {
-            let text = std::fs::read_to_string(&log).unwrap();
             if let Some(l) = text.lines().find(|l| l.contains("resumed from")) {
                 resumed_at.push(log_field(l, "samples").unwrap());
             }
@@ -127,7 +161,7 @@ fn kill_9_at_20_random_moments_loses_nothing() {
     );
     assert!(*resumed_at.last().unwrap() > 0, "{resumed_at:?}");
     let last_log = dir.path().join("final.log");
-    let status = run_to_end(&prefix, &state, EPOCHS, &last_log);
+    let status = run_to_end(sc, &prefix, &state, epochs, &last_log);
     let text = std::fs::read_to_string(&last_log).unwrap();
     assert!(status.success(), "{text}");
     assert!(text.contains("resumed from"), "{text}");
@@ -143,13 +177,14 @@ fn kill_9_at_20_random_moments_loses_nothing() {
         got == want,
         "the learner after 20 kills differs from the uninterrupted run's"
     );
+    logs
 }
 
 /// A clean run of `epochs` into a fresh state directory.
 fn clean_state(dir: &TempDir, tag: &str, prefix: &str, epochs: u64) -> PathBuf {
     let state = dir.path().join(tag);
     let log = dir.path().join(format!("{tag}-first.log"));
-    assert!(run_to_end(prefix, &state, epochs, &log).success());
+    assert!(run_to_end(SCENARIO, prefix, &state, epochs, &log).success());
     state
 }
 
@@ -165,13 +200,13 @@ fn damaged_snapshots_and_logs_fall_back_or_stop_with_the_file_named() {
     const FIRST: u64 = 6;
     const EPOCHS: u64 = 12;
     let dir = TempDir::new("damage");
-    let (want, _) = reference(&dir, EPOCHS);
+    let (want, _) = reference(SCENARIO, &dir, EPOCHS);
     let prefix = unique_prefix("dur-damage");
     let sim_log = dir.path().join("sim.log");
-    let s = sim(&prefix, &sim_log);
+    let s = sim(SCENARIO, &prefix, &sim_log);
     let resume = |state: &Path, tag: &str| -> (std::process::ExitStatus, String) {
         let log = dir.path().join(format!("{tag}.log"));
-        let st = run_to_end(&prefix, state, EPOCHS, &log);
+        let st = run_to_end(SCENARIO, &prefix, state, EPOCHS, &log);
         (st, std::fs::read_to_string(&log).unwrap())
     };
     let gen = |state: &Path, g: u64| state.join(format!("learner.{g:08}.bin"));
