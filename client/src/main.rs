@@ -206,11 +206,25 @@ fn kin_ok(a: &KinematicsAnswer) -> Result<(), Failure> {
     }
 }
 
+/// Writes to stdout; a closed pipe (`babblectl status | head -3`) ends
+/// babblectl quietly, like other Unix tools, instead of a panic.
+fn out(text: &str) {
+    use std::io::Write;
+    let mut o = std::io::stdout().lock();
+    if let Err(e) = o.write_all(text.as_bytes()).and_then(|_| o.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("babblectl: writing to stdout: {e}");
+        std::process::exit(1);
+    }
+}
+
 fn print(json_out: bool, v: &Value, text: &str) {
     if json_out {
-        println!("{}", serde_json::to_string_pretty(v).unwrap());
+        out(&format!("{}\n", serde_json::to_string_pretty(v).unwrap()));
     } else {
-        println!("{text}");
+        out(&format!("{text}\n"));
     }
 }
 
@@ -309,9 +323,9 @@ fn run(cli: Cli) -> Result<(), Failure> {
             loop {
                 let s = c.next_status(Duration::from_secs(5))?;
                 if j {
-                    println!("{}", status_json::to_json(&s));
+                    out(&format!("{}\n", status_json::to_json(&s)));
                 } else {
-                    print!("\x1b[2J\x1b[H{}\n", status_text(&s));
+                    out(&format!("\x1b[2J\x1b[H{}\n", status_text(&s)));
                 }
             }
         }

@@ -141,6 +141,27 @@ fn every_verb_against_a_running_daemon() {
     let o = ctl(&prefix, &["goals", "remove", "999"]);
     assert_eq!(code(&o), 1);
 
+    // A closed pipe (`babblectl status --watch | head -1`) ends babblectl
+    // quietly with exit 0, not a panic.
+    let mut w = Command::new(bin("babblectl", "babblectl"))
+        .args(["--prefix", &prefix, "status", "--watch"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(w.stdout.take());
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let st = loop {
+        if let Some(st) = w.try_wait().unwrap() {
+            break st;
+        }
+        assert!(Instant::now() < deadline, "status --watch kept running");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut w.stderr.take().unwrap(), &mut err).unwrap();
+    assert!(st.success() && !err.contains("panicked"), "{st:?}: {err}");
+
     // Control.
     assert_eq!(json(&prefix, &["pause"])["status"], "ok");
     assert_eq!(json(&prefix, &["resume"])["status"], "ok");
