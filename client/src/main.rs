@@ -77,6 +77,11 @@ enum Cmd {
         /// starting from that home posture.
         #[arg(long)]
         branch: Option<String>,
+        /// OARBF: move the target from the start's position to X in N
+        /// straight steps, each query from the previous answer (stays in
+        /// the start's branch where a direct query may jump); 0: direct.
+        #[arg(long, default_value_t = 0)]
+        track: u32,
     },
     /// Predicted end-effector position (m) for a posture (rad).
     Fk {
@@ -312,6 +317,22 @@ fn run(cli: Cli) -> Result<(), Failure> {
     if let Cmd::Ik { from: Some(q), .. } = &cli.cmd {
         finite("--from", q)?;
     }
+    if let Cmd::Ik {
+        track, solver: s, ..
+    } = &cli.cmd
+    {
+        if *track > babble::protocol::validate::MAX_TRACK_STEPS {
+            return Err(Failure::Usage(format!(
+                "--track {track}: at most {}",
+                babble::protocol::validate::MAX_TRACK_STEPS
+            )));
+        }
+        if *track > 0 && matches!(s, Some(Solver::Llm)) {
+            return Err(Failure::Usage(
+                "--track applies to the OARBF's feedback loop, not to --solver llm".into(),
+            ));
+        }
+    }
     let c = Conn::open(&cli.prefix)?;
     let st = c.status(Duration::from_millis(2500))?;
     match cli.cmd {
@@ -363,6 +384,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             from,
             solver: s,
             branch,
+            track,
         } => {
             count("position", &x, st.dim, "task coordinates")?;
             let branch = match branch {
@@ -398,7 +420,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 },
                 q_from: [0.0; MAX_JOINTS],
                 branch,
-                _pad: 0,
+                track_steps: track,
             };
             r.x[..x.len()].copy_from_slice(&x);
             if let Some(q) = &from {
@@ -542,7 +564,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     solver: solver::DEFAULT,
                     q_from: [0.0; MAX_JOINTS],
                     branch: u32::MAX,
-                    _pad: 0,
+                    track_steps: 0,
                 };
                 r.x[..g.len()].copy_from_slice(g);
                 let t = Instant::now();

@@ -209,6 +209,7 @@ impl Daemon {
                 self.query,
                 &self.joint_limits,
                 &self.q_now,
+                &self.x_now,
             )));
             self.last_snapshot = Instant::now();
         }

@@ -465,6 +465,7 @@ fn run(
             query_params(&sc),
             sc.robot.limits(),
             q,
+            x,
         )));
         let handle = start_queries(model.clone(), chans)?;
         let d = Daemon::new(sess, store, wiring(model), q.to_vec(), x.to_vec())?;

@@ -29,8 +29,9 @@ use std::time::Duration;
 
 /// One solution branch as queries see it.
 pub struct BranchModel {
-    /// Home posture (rad).
+    /// Home posture (rad) and where the robot observed it (m).
     pub q_home: Vec<f64>,
+    pub x_home: Vec<f64>,
     pub llm: Llm,
 }
 
@@ -42,9 +43,10 @@ pub struct Model {
     pub net: Option<Arc<Oarbf>>,
     pub query: QueryParams,
     pub joint_limits: Vec<[f64; 2]>,
-    /// The robot's latest measured posture (rad); empty before the first
-    /// state.
+    /// The robot's latest measured posture (rad) and observed position
+    /// (m); empty before the first state.
     pub q_now: Vec<f64>,
+    pub x_now: Vec<f64>,
 }
 
 impl Model {
@@ -57,15 +59,17 @@ impl Model {
         query: QueryParams,
         joint_limits: &[[f64; 2]],
         q_now: &[f64],
+        x_now: &[f64],
     ) -> Model {
-        let fresh = |q: &[f64], llm: &Llm| {
+        let fresh = |q: &[f64], x: &[f64], llm: &Llm| {
             Arc::new(BranchModel {
                 q_home: q.to_vec(),
+                x_home: x.to_vec(),
                 llm: llm.clone(),
             })
         };
         let (branches, active, net) = match learner {
-            Learner::Single(gb) => (vec![fresh(&[], gb.llm())], 0, None),
+            Learner::Single(gb) => (vec![fresh(&[], &[], gb.llm())], 0, None),
             Learner::Assoc(a) => {
                 let keep = prev.filter(|p| p.branches.len() == a.branches().len());
                 let branches = a
@@ -74,7 +78,7 @@ impl Model {
                     .enumerate()
                     .map(|(k, b)| match keep {
                         Some(p) if k != a.active() && k != p.active => p.branches[k].clone(),
-                        _ => fresh(&b.q_home, b.gb.llm()),
+                        _ => fresh(&b.q_home, &b.x_home, b.gb.llm()),
                     })
                     .collect();
                 (branches, a.active(), Some(Arc::new(a.net().clone())))
@@ -87,6 +91,7 @@ impl Model {
             query,
             joint_limits: joint_limits.to_vec(),
             q_now: q_now.to_vec(),
+            x_now: x_now.to_vec(),
         }
     }
 
@@ -125,6 +130,7 @@ pub struct Scratches {
     q: Vec<f64>,
     x: Vec<f64>,
     start: Vec<f64>,
+    x_from: Vec<f64>,
 }
 
 impl Scratches {
@@ -135,6 +141,7 @@ impl Scratches {
             q: vec![0.0; joints],
             x: vec![0.0; dim],
             start: vec![0.0; joints.max(dim)],
+            x_from: vec![0.0; dim],
         }
     }
 }
@@ -216,13 +223,17 @@ fn outside_note(model: &Model, a: &mut KinematicsAnswer, x: &[f64]) {
 /// position (NaN). OARBF: the feedback loop from the request's posture, or
 /// else the requested branch's home posture, or else the robot's current
 /// posture; the answer carries the net's predicted position, its iterations
-/// and convergence, and the branch whose home is nearest to it.
+/// and convergence, and the branch whose home is nearest to it. Tracked
+/// (`track` > 0): the target moves from the start posture's position (the
+/// branch's x_home, the robot's observed position, or for a given posture
+/// the net's own FK of it) to x* in that many steps.
 fn ik(model: &Model, v: Valid, s: &mut Scratches) -> KinematicsAnswer {
     let Valid::Ik {
         x,
         from,
         solver: want,
         branch,
+        track,
     } = v
     else {
         unreachable!()
@@ -245,6 +256,12 @@ fn ik(model: &Model, v: Valid, s: &mut Scratches) -> KinematicsAnswer {
         (solver::LLM, _) => None,
         (_, net) => net.as_deref(),
     };
+    if track > 0 && use_net.is_none() {
+        return kin_answer(
+            answer::REJECTED,
+            "tracking applies to the OARBF's feedback loop, not to the LLM",
+        );
+    }
     let m = model.joint_limits.len();
     let mut a = kin_answer(answer::OK, "");
     a.joints = m as u32;
@@ -265,18 +282,54 @@ fn ik(model: &Model, v: Valid, s: &mut Scratches) -> KinematicsAnswer {
             a.branch = b as u32;
         }
         Some(net) => {
-            let start: &[f64] = match (from, branch) {
+            let n = x.len();
+            let home = |b: usize| {
+                (
+                    &model.branches[b].q_home[..],
+                    Some(&model.branches[b].x_home[..]),
+                )
+            };
+            let (start, x_start): (&[f64], Option<&[f64]>) = match (from, branch) {
                 (Some(q), _) => {
                     s.start[..m].copy_from_slice(q.as_slice());
-                    &s.start[..m]
+                    (&s.start[..m], None)
                 }
-                (None, Some(b)) => &model.branches[b as usize].q_home,
-                (None, None) if model.q_now.len() == m => &model.q_now,
-                (None, None) => &model.branches[model.active].q_home,
+                (None, Some(b)) => home(b as usize),
+                (None, None) if model.q_now.len() == m => (
+                    &model.q_now,
+                    (model.x_now.len() == n).then_some(&model.x_now[..]),
+                ),
+                (None, None) => home(model.active),
             };
             s.net.params = model.query;
-            let n = x.len();
-            let o = match s.net.ik(net, x, start, &mut s.q[..m], &mut s.x[..n]) {
+            let r = if track == 0 {
+                s.net.ik(net, x, start, &mut s.q[..m], &mut s.x[..n])
+            } else {
+                let from_x = match x_start {
+                    Some(p) => {
+                        s.x_from[..n].copy_from_slice(p);
+                        Ok(())
+                    }
+                    // The net's own FK of the given posture.
+                    None => net.nearest_position(start, &mut s.x[..n]).and_then(|_| {
+                        s.net
+                            .fk(net, start, &s.x[..n], &mut s.x_from[..n], &mut s.q[..m])
+                            .map(|_| ())
+                    }),
+                };
+                from_x.and_then(|_| {
+                    s.net.ik_tracked(
+                        net,
+                        &s.x_from[..n],
+                        x,
+                        start,
+                        track as usize,
+                        &mut s.q[..m],
+                        &mut s.x[..n],
+                    )
+                })
+            };
+            let o = match r {
                 Ok(o) => o,
                 Err(e) => return kin_answer(answer::REJECTED, &e.to_string()),
             };

@@ -485,6 +485,9 @@ pub struct Query {
     h: Vec<f64>,
     z: Vec<f64>,
     zhat: Vec<f64>,
+    /// Tracked IK: the moving target and the previous answer.
+    target: Vec<f64>,
+    prev: Vec<f64>,
 }
 
 impl Query {
@@ -495,7 +498,67 @@ impl Query {
             h: Vec::with_capacity(capacity),
             z: vec![0.0; dim],
             zhat: vec![0.0; dim],
+            target: vec![0.0; dim],
+            prev: vec![0.0; dim],
         }
+    }
+
+    /// Tracked IK, as a controller following a path uses the net: the
+    /// target moves from `x_from` (m, where the arm is at `q_prev`) to
+    /// `x_target` in `steps` straight-line steps, each query starting from
+    /// the previous answer. Answers stay in the branch of `q_prev` where a
+    /// direct query may jump (Table 5.3.1: tracked 100 %, direct 90–94 %).
+    /// The outcome is the last step's, with the iterations of all steps.
+    #[allow(clippy::too_many_arguments)]
+    pub fn ik_tracked(
+        &mut self,
+        net: &Oarbf,
+        x_from: &[f64],
+        x_target: &[f64],
+        q_prev: &[f64],
+        steps: usize,
+        q_out: &mut [f64],
+        x_out: &mut [f64],
+    ) -> Result<QueryOutcome, OarbfError> {
+        let (n, m) = (net.n, net.m);
+        if x_from.len() != n || x_target.len() != n || q_prev.len() != m {
+            return Err(OarbfError::Dimension {
+                what: "tracked IK input",
+                got: x_from.len() + x_target.len() + q_prev.len(),
+                expected: 2 * n + m,
+            });
+        }
+        let (mut target, mut prev) = (
+            std::mem::take(&mut self.target),
+            std::mem::take(&mut self.prev),
+        );
+        target.resize(n, 0.0);
+        prev.resize(m, 0.0);
+        prev.copy_from_slice(q_prev);
+        let steps = steps.max(1);
+        let mut total = 0;
+        let mut r = Ok(QueryOutcome {
+            iterations: 0,
+            converged: false,
+            residual: f64::INFINITY,
+        });
+        for k in 1..=steps {
+            let t = k as f64 / steps as f64;
+            for ((v, a), b) in target.iter_mut().zip(x_from).zip(x_target) {
+                *v = a + t * (b - a);
+            }
+            r = self.ik(net, &target, &prev, q_out, x_out);
+            match &r {
+                Ok(o) => total += o.iterations,
+                Err(_) => break,
+            }
+            prev.copy_from_slice(q_out);
+        }
+        (self.target, self.prev) = (target, prev);
+        r.map(|o| QueryOutcome {
+            iterations: total,
+            ..o
+        })
     }
 
     /// IK through the feedback loop (Fig. 5.1.2a): drive with x* (metres),
@@ -760,6 +823,20 @@ mod tests {
             assert!((qo[0] - target).abs() < 0.08, "up: {}", qo[0]);
             query.ik(&n, &[target], &[-0.6], &mut qo, &mut xo).unwrap();
             assert!((qo[0] + target).abs() < 0.08, "down: {}", qo[0]);
+            // Tracked from x = 0.6 (where q = ±0.6): the same branches,
+            // with every step's iterations counted.
+            let o = query
+                .ik_tracked(&n, &[0.6], &[target], &[-0.6], 5, &mut qo, &mut xo)
+                .unwrap();
+            assert!((qo[0] + target).abs() < 0.08, "tracked down: {}", qo[0]);
+            assert!(o.iterations >= 5, "{o:?}");
+            query
+                .ik_tracked(&n, &[0.6], &[target], &[0.6], 5, &mut qo, &mut xo)
+                .unwrap();
+            assert!((qo[0] - target).abs() < 0.08, "tracked up: {}", qo[0]);
         }
+        assert!(query
+            .ik_tracked(&n, &[0.6, 0.1], &[0.3], &[0.6], 5, &mut qo, &mut xo)
+            .is_err());
     }
 }

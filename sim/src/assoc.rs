@@ -147,13 +147,8 @@ fn tracked_ik(
     let mut errs = Vec::with_capacity(goals.len());
     let mut answers = Vec::with_capacity(goals.len());
     for g in goals {
-        let mut prev = q_home.to_vec();
-        for k in 1..=TRACK_STEPS {
-            let t = k as f64 / TRACK_STEPS as f64;
-            let target: Vec<f64> = x_home.iter().zip(g).map(|(h, g)| h + t * (g - h)).collect();
-            q.ik(net, &target, &prev, &mut qo, &mut xo).expect("finite");
-            prev.copy_from_slice(&qo);
-        }
+        q.ik_tracked(net, x_home, g, q_home, TRACK_STEPS, &mut qo, &mut xo)
+            .expect("finite");
         babble::babbling::clamp_to_limits(&mut qo, sc.robot.limits());
         sc.robot.fk(&qo, &mut x);
         errs.push(dist(&x, g));

@@ -182,7 +182,7 @@ pub mod client {
                 solver: solver::DEFAULT,
                 q_from: [0.0; MAX_JOINTS],
                 branch: u32::MAX,
-                _pad: 0,
+                track_steps: 0,
             };
             r.x[..x.len()].copy_from_slice(x);
             self.ask(&self.ik, r, Duration::from_secs(5))

@@ -213,6 +213,44 @@ fn branches_oarbf_queries_and_home_switching() {
             }
         }
     }
+    // Tracked IK (the target moved from the home's position in 20 steps):
+    // every answer stays in the branch it starts from.
+    for (branch, sign) in [("curvature-down", -1.0), ("curvature-up", 1.0)] {
+        let mut errs = Vec::new();
+        for g in goals {
+            let (x0, x1) = (g[0].to_string(), g[1].to_string());
+            let a = json(
+                &prefix,
+                &["ik", "--branch", branch, "--track", "20", "--", &x0, &x1],
+            );
+            assert_eq!(a["solver"], "oarbf", "{a}");
+            let q = floats(&a["q"]);
+            assert_eq!(
+                q[1..].iter().sum::<f64>().signum(),
+                sign,
+                "{branch}: tracked answer for {g:?} left the branch: {a}"
+            );
+            assert!(a["iterations"].as_u64().unwrap() >= 20, "{a}");
+            let x = planar_fk(&q);
+            errs.push(((x[0] - g[0]).powi(2) + (x[1] - g[1]).powi(2)).sqrt());
+        }
+        let e = median(errs.clone());
+        assert!(
+            e < 0.04,
+            "{branch}/tracked: median IK error {e} m ({errs:?})"
+        );
+    }
+    // Tracking is for the OARBF's loop: with the LLM it is a usage error.
+    let o = ctl(
+        &prefix,
+        &[
+            "ik", "--solver", "llm", "--track", "5", "--", "-0.45", "0.0",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let o = ctl(&prefix, &["ik", "--track", "100000", "--", "-0.45", "0.0"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+
     // Unknown branch names and indices are refused with the list.
     let o = ctl(&prefix, &["ik", "--branch", "nope", "--", "-0.45", "0.0"]);
     assert_eq!(o.status.code(), Some(1));

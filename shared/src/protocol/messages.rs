@@ -156,7 +156,11 @@ pub struct IkRequest {
     pub q_from: [f64; MAX_JOINTS],
     /// Branch index (LLM of one home posture); u32::MAX = the current one.
     pub branch: u32,
-    pub _pad: u32,
+    /// OARBF only. 0: one query from the start posture; N: tracked — the
+    /// target moves from the start's position to `x` in N straight steps,
+    /// each query starting from the previous answer (at most
+    /// `validate::MAX_TRACK_STEPS`).
+    pub track_steps: u32,
 }
 
 /// client → daemon: forward kinematics for `q` (rad).

@@ -53,7 +53,16 @@ pub enum ProtocolError {
     Code { what: &'static str, code: u32 },
     #[error("branch name: {0}")]
     Name(&'static str),
+    #[error("{what} = {got}: at most {max}")]
+    TooLarge {
+        what: &'static str,
+        got: u32,
+        max: u32,
+    },
 }
+
+/// Most steps of a tracked IK query.
+pub const MAX_TRACK_STEPS: u32 = 200;
 
 /// Longest branch name (bytes).
 pub const MAX_NAME: usize = 32;
@@ -125,6 +134,8 @@ pub enum Valid {
         from: Option<Joints>,
         solver: u32,
         branch: Option<u32>,
+        /// 0: direct; N: tracked in N steps.
+        track: u32,
     },
     Fk(Joints),
     Control(Control),
@@ -335,11 +346,19 @@ impl Received for IkRequest {
             });
         }
         let branch = (self.branch != u32::MAX).then_some(self.branch);
+        if self.track_steps > MAX_TRACK_STEPS {
+            return Err(ProtocolError::TooLarge {
+                what: "track steps",
+                got: self.track_steps,
+                max: MAX_TRACK_STEPS,
+            });
+        }
         Ok(Valid::Ik {
             x,
             from,
             solver: self.solver,
             branch,
+            track: self.track_steps,
         })
     }
 }
