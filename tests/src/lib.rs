@@ -269,6 +269,34 @@ impl Drop for Proc {
     }
 }
 
+/// Runs `babblectl --prefix PREFIX ARGS…` from the workspace.
+pub fn babblectl(prefix: &str, args: &[&str]) -> std::process::Output {
+    Command::new(bin("babblectl", "babblectl"))
+        .args(["--prefix", prefix])
+        .args(args)
+        .current_dir(workspace())
+        .output()
+        .expect("run babblectl")
+}
+
+/// `babblectl --json ARGS…`, which must succeed; its JSON document.
+pub fn babblectl_json(prefix: &str, args: &[&str]) -> serde_json::Value {
+    let mut a = vec!["--json"];
+    a.extend_from_slice(args);
+    let out = babblectl(prefix, &a);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "{args:?}: not JSON ({e}): {}",
+            String::from_utf8_lossy(&out.stdout)
+        )
+    })
+}
+
 /// A service-name prefix unique to this test process and call.
 pub fn unique_prefix(tag: &str) -> String {
     format!("babble-test-{tag}-{}-{}", std::process::id(), unique())

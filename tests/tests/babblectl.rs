@@ -6,31 +6,7 @@ use serde_json::Value;
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
-fn ctl(prefix: &str, args: &[&str]) -> Output {
-    Command::new(bin("babblectl", "babblectl"))
-        .args(["--prefix", prefix])
-        .args(args)
-        .current_dir(workspace())
-        .output()
-        .expect("run babblectl")
-}
-
-fn json(prefix: &str, args: &[&str]) -> Value {
-    let mut a = vec!["--json"];
-    a.extend_from_slice(args);
-    let out = ctl(prefix, &a);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
-        panic!(
-            "{args:?}: not JSON ({e}): {}",
-            String::from_utf8_lossy(&out.stdout)
-        )
-    })
-}
+use babble_tests::{babblectl as ctl, babblectl_json as json};
 
 fn code(o: &Output) -> i32 {
     o.status.code().unwrap_or(-1)

@@ -15,26 +15,7 @@ use std::time::{Duration, Instant};
 const SCENARIO: &str = "tests/scenarios/planar10-branches.toml";
 const DOWN: &str = "-0.942478,-0.232711,-0.232711,-0.232711,-0.232711,-0.232711,-0.232711,-0.232711,-0.232711,-0.232711";
 
-fn ctl(prefix: &str, args: &[&str]) -> Output {
-    Command::new(bin("babblectl", "babblectl"))
-        .args(["--prefix", prefix])
-        .args(args)
-        .current_dir(workspace())
-        .output()
-        .expect("run babblectl")
-}
-
-fn json(prefix: &str, args: &[&str]) -> Value {
-    let mut a = vec!["--json"];
-    a.extend_from_slice(args);
-    let out = ctl(prefix, &a);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
+use babble_tests::{babblectl as ctl, babblectl_json as json};
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
