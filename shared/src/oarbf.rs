@@ -730,6 +730,57 @@ mod tests {
         assert!(n.nearest_position(&[0.0, 0.0], &mut x).is_err());
     }
 
+    /// The AVX2 path and the portable path compute the same bits (the
+    /// claim that lets the dispatch be invisible): a net of 37 units (so
+    /// the vector loops' remainders run too), IK and FK queries and a
+    /// training step, compared bit for bit.
+    #[test]
+    fn avx2_and_portable_paths_agree_bit_for_bit() {
+        let mut net = Oarbf::new(
+            &[[-1.0, 1.0]; 2],
+            &[[-2.0, 2.0]; 3],
+            &[0.1, 0.2],
+            &[0.0; 3],
+            7.0,
+            0.3,
+        )
+        .unwrap();
+        let mut rng = crate::rng::Rng::seed(7);
+        let mut u = |s: f64| s * (2.0 * rng.uniform() - 1.0);
+        for _ in 0..36 {
+            let x = [u(1.0), u(1.0)];
+            let q = [u(2.0), u(2.0), u(2.0)];
+            net.add_unit(&x, &q).unwrap();
+            net.train(&x, &q, 0.7).unwrap();
+        }
+        let run = |portable: bool| {
+            set_portable_only(portable);
+            let mut n = net.clone();
+            n.train(&[0.3, -0.4], &[0.5, 0.1, -1.0], 1.0).unwrap();
+            let mut qy = Query::new(QueryParams::default(), 5, 64);
+            let (mut qo, mut xo) = ([0.0; 3], [0.0; 2]);
+            let o = qy
+                .ik(&n, &[0.2, 0.3], &[0.1, 0.1, 0.1], &mut qo, &mut xo)
+                .unwrap();
+            let (mut xf, mut qf) = ([0.0; 2], [0.0; 3]);
+            qy.fk(&n, &[0.4, -0.3, 0.2], &[0.0, 0.0], &mut xf, &mut qf)
+                .unwrap();
+            set_portable_only(false);
+            let bits: Vec<u64> = qo
+                .iter()
+                .chain(&xo)
+                .chain(&xf)
+                .chain(&qf)
+                .map(|v| v.to_bits())
+                .collect();
+            (bits, o.iterations, n)
+        };
+        let (a, b) = (run(false), run(true));
+        assert_eq!(a.0, b.0);
+        assert_eq!(a.1, b.1);
+        assert!(a.2 == b.2, "training differs");
+    }
+
     #[test]
     fn fast_exponential_matches_the_standard_one() {
         let mut worst = 0.0f64;
