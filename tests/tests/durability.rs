@@ -9,7 +9,17 @@
 use babble_tests::{bin, log_field, stop_sim, unique_prefix, workspace, Proc, TempDir};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::Duration;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+/// The kill moments are scaled to the uninterrupted run's duration, so the
+/// tests of this file run one at a time (equal load for the reference and
+/// the killed runs).
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 const SCENARIO: &str = "sim/scenarios/planar10.toml";
 /// Associative learner: two scheduled branches, one OARBF (the test
@@ -77,14 +87,21 @@ fn resumed_samples(log: &str) -> u64 {
     log_field(l, "samples").unwrap()
 }
 
-/// A reference: the uninterrupted run's final snapshot and sample commands.
-fn reference(sc: &str, dir: &TempDir, epochs: u64) -> (Vec<u8>, u64) {
+/// A reference: the uninterrupted run's final snapshot, sample commands
+/// and wall-clock duration.
+fn reference(sc: &str, dir: &TempDir, epochs: u64) -> (Vec<u8>, u64, Duration) {
     let prefix = unique_prefix("dur-ref");
     let s = sim(sc, &prefix, &dir.path().join("ref-sim.log"));
     let state = dir.path().join("ref-state");
+    let t0 = Instant::now();
     assert!(run_to_end(sc, &prefix, &state, epochs, &dir.path().join("ref.log")).success());
+    let took = t0.elapsed();
     let (_, bytes) = newest_snapshot(&state);
-    (bytes, stop_sim(s, &dir.path().join("ref-sim.log")).samples)
+    (
+        bytes,
+        stop_sim(s, &dir.path().join("ref-sim.log")).samples,
+        took,
+    )
 }
 
 /// A tiny deterministic generator for the kill moments.
@@ -101,6 +118,7 @@ impl Lcg {
 
 #[test]
 fn kill_9_at_20_random_moments_loses_nothing() {
+    let _one = one_at_a_time();
     kill_9_at_20_random_moments(SCENARIO, 400, "kill9");
 }
 
@@ -109,6 +127,7 @@ fn kill_9_at_20_random_moments_loses_nothing() {
 /// and the OARBF) equals the uninterrupted run's, byte for byte.
 #[test]
 fn kill_9_with_solution_branches_loses_nothing() {
+    let _one = one_at_a_time();
     // The second branch starts after 8 epochs, so that the kills fall
     // before, during and after its start.
     let dir = TempDir::new("kill9-branches-sc");
@@ -116,7 +135,7 @@ fn kill_9_with_solution_branches_loses_nothing() {
     assert_eq!(text.matches("epochs = 100\n").count(), 1);
     let sc = dir.path().join("branches.toml");
     std::fs::write(&sc, text.replace("epochs = 100\n", "epochs = 8\n")).unwrap();
-    let log = kill_9_at_20_random_moments(sc.to_str().unwrap(), 60, "kill9-branches");
+    let log = kill_9_at_20_random_moments(sc.to_str().unwrap(), 300, "kill9-branches");
     assert!(
         log.contains("branch 1 (\"curvature-up\") started"),
         "the second branch did not start during the killed runs"
@@ -126,7 +145,18 @@ fn kill_9_with_solution_branches_loses_nothing() {
 /// Returns the killed runs' logs, concatenated.
 fn kill_9_at_20_random_moments(sc: &str, epochs: u64, tag: &str) -> String {
     let dir = TempDir::new(tag);
-    let (want, ref_samples) = reference(sc, &dir, epochs);
+    let (want, ref_samples, took) = reference(sc, &dir, epochs);
+    // The kill moments: uniform in [LO, hi] ms after the start, hi such
+    // that the 20 runs together last at most 40 % of the uninterrupted
+    // run, so no run can reach the end before its kill (the margin covers
+    // load changes between the reference and the killed runs).
+    const LO: u64 = 60;
+    let budget_ms = took.as_millis() as u64 * 2 / 5;
+    let hi = (2 * budget_ms / 20).saturating_sub(LO).min(450);
+    assert!(
+        hi >= LO + 40,
+        "the uninterrupted run took only {took:?}: raise the epochs"
+    );
 
     let prefix = unique_prefix("dur-kill");
     let sim_log = dir.path().join("sim.log");
@@ -138,11 +168,11 @@ fn kill_9_at_20_random_moments(sc: &str, epochs: u64, tag: &str) -> String {
     for i in 0..20 {
         let log = dir.path().join(format!("run{i}.log"));
         let mut child = daemon(sc, &prefix, &state, epochs, &log).spawn().unwrap();
-        let ms = rng.next_ms(100, 450);
+        let ms = rng.next_ms(LO, hi);
         std::thread::sleep(Duration::from_millis(ms));
         assert!(
             child.try_wait().unwrap().is_none(),
-            "run {i} ended before its kill at {ms} ms: raise the epochs"
+            "run {i} ended before its kill at {ms} ms (the uninterrupted run took {took:?})"
         );
         child.kill().unwrap(); // SIGKILL
         child.wait().unwrap();
@@ -170,7 +200,7 @@ fn kill_9_at_20_random_moments(sc: &str, epochs: u64, tag: &str) -> String {
     // At most the sample under way at each kill is executed twice.
     let redone = samples - ref_samples;
     eprintln!(
-        "kill -9 x20: resumed at samples {resumed_at:?}; sample commands {samples} vs {ref_samples} uninterrupted ({redone} executed twice)"
+        "kill -9 x20 at {LO}..{hi} ms (uninterrupted run {took:?}): resumed at samples {resumed_at:?}; sample commands {samples} vs {ref_samples} uninterrupted ({redone} executed twice)"
     );
     assert!(redone <= 20, "{redone} samples executed twice in 20 kills");
     assert!(
@@ -200,7 +230,7 @@ fn damaged_snapshots_and_logs_fall_back_or_stop_with_the_file_named() {
     const FIRST: u64 = 6;
     const EPOCHS: u64 = 12;
     let dir = TempDir::new("damage");
-    let (want, _) = reference(SCENARIO, &dir, EPOCHS);
+    let (want, _, _) = reference(SCENARIO, &dir, EPOCHS);
     let prefix = unique_prefix("dur-damage");
     let sim_log = dir.path().join("sim.log");
     let s = sim(SCENARIO, &prefix, &sim_log);
