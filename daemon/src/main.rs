@@ -301,7 +301,7 @@ fn new_learner(sc: &Scenario, x_home: &[f64]) -> Result<Learner> {
             .branches
             .first()
             .map_or("home".to_string(), |b| b.name.clone());
-        let a = AssociativeGb::new(
+        let mut a = AssociativeGb::new(
             sc.learning.clone(),
             sc.robot.limits().to_vec(),
             &[(name.clone(), start_home(sc), x_home.to_vec())],
@@ -310,9 +310,13 @@ fn new_learner(sc: &Scenario, x_home: &[f64]) -> Result<Learner> {
             o.beta_x,
             seed,
         )?;
+        if let Some(b) = o.beta_q {
+            a.set_beta_q(b)?;
+        }
         tracing::info!(
-            "associative learner (OARBF, beta_x {}): branch 0 ({name:?}) at its home posture",
-            o.beta_x
+            "associative learner (OARBF, beta_x {}, beta_q {}): branch 0 ({name:?}) at its home posture",
+            o.beta_x,
+            a.net().beta_q()
         );
         return Ok(Learner::Assoc(a));
     }
@@ -328,6 +332,37 @@ fn new_learner(sc: &Scenario, x_home: &[f64]) -> Result<Learner> {
         tracing::info!("x_home {x_home:?} added as a training goal");
     }
     Ok(Learner::Single(gb))
+}
+
+/// The scenario's learning (and OARBF spread) parameters that differ from
+/// those a saved learner was built with, as `key saved -> scenario`.
+fn changed_parameters(learner: &Learner, sc: &Scenario) -> Vec<String> {
+    let mut out = Vec::new();
+    let saved = serde_json::to_value(learner.gb().params()).unwrap_or_default();
+    let now = serde_json::to_value(&sc.learning).unwrap_or_default();
+    if let (Some(a), Some(b)) = (saved.as_object(), now.as_object()) {
+        for (k, v) in a {
+            if b.get(k) != Some(v) {
+                out.push(format!(
+                    "learning.{k} {v} -> {}",
+                    b.get(k).cloned().unwrap_or_default()
+                ));
+            }
+        }
+    }
+    if let (Some(a), Some(o)) = (learner.assoc(), &sc.oarbf) {
+        let net = a.net();
+        let beta_q = o
+            .beta_q
+            .unwrap_or(net.input_dim() as f64 / net.joints() as f64 * o.beta_x);
+        if net.beta_x() != o.beta_x {
+            out.push(format!("oarbf.beta_x {} -> {}", net.beta_x(), o.beta_x));
+        }
+        if net.beta_q() != beta_q {
+            out.push(format!("oarbf.beta_q {} -> {beta_q}", net.beta_q()));
+        }
+    }
+    out
 }
 
 /// The session as it was: the newest loadable snapshot plus the log after
@@ -352,6 +387,15 @@ fn recover_state(s: &Settings, sc: &Scenario) -> Result<Option<(Session, Store)>
             s.scenario.display()
         ),
         _ => {}
+    }
+    let changed = changed_parameters(&r.learner, sc);
+    if !changed.is_empty() {
+        tracing::warn!(
+            "{}: learned with other parameters than {} gives now ({}); the saved ones stay in force. To learn with the new ones, move the state directory aside and start afresh",
+            r.snapshot.display(),
+            s.scenario.display(),
+            changed.join(", ")
+        );
     }
     let mut sess = Session::new(r.learner, sc.test.clone(), schedule(sc));
     let (epoch0, samples0) = (sess.learner.epoch(), sess.learner.samples());
@@ -609,4 +653,37 @@ fn ready_status(d: &Daemon, prefix: &str) -> String {
         d.sess.learner.epoch(),
         d.sess.learner.samples(),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scenario(path: &str, edit: &dyn Fn(String) -> String) -> Scenario {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let text = std::fs::read_to_string(root.join(path)).unwrap();
+        Scenario::parse(&edit(text), path).unwrap()
+    }
+
+    /// A restart with an edited scenario names what the saved learner keeps.
+    #[test]
+    fn changed_parameters_names_each_difference() {
+        let same = |t: String| t;
+        let sc = scenario("tests/scenarios/planar10-branches.toml", &same);
+        let learner = new_learner(&sc, &sc.x_home).unwrap();
+        assert!(changed_parameters(&learner, &sc).is_empty());
+        let edited = scenario("tests/scenarios/planar10-branches.toml", &|t| {
+            assert_eq!(t.matches("\neta = 0.3 ").count(), 1);
+            assert_eq!(t.matches("\nbeta_x = 20.0 ").count(), 1);
+            t.replace("\neta = 0.3 ", "\neta = 0.25 ")
+                .replace("\nbeta_x = 20.0 ", "\nbeta_q = 5.0\nbeta_x = 20.0 ")
+        });
+        assert_eq!(
+            changed_parameters(&learner, &edited),
+            ["learning.eta 0.3 -> 0.25", "oarbf.beta_q 4 -> 5"]
+        );
+        let plain = scenario("sim/scenarios/planar10.toml", &same);
+        let learner = new_learner(&plain, &plain.x_home).unwrap();
+        assert!(changed_parameters(&learner, &plain).is_empty());
+    }
 }

@@ -9,14 +9,16 @@ use crate::rng::Rng;
 use nalgebra::{DMatrix, DVector};
 
 /// Fits an offline ARBF to `samples` (x in metres, q in radians) with
-/// `units` k-means centres (Lloyd, `kmeans_iterations`), βx (βq = n/m·βx)
-/// and ridge `lambda`. Deterministic for a seed.
+/// `units` k-means centres (Lloyd, `kmeans_iterations`), βx, βq (None:
+/// n/m·βx, Eq. 5.2) and ridge `lambda`. Deterministic for a seed.
+#[allow(clippy::too_many_arguments)]
 pub fn fit(
     task_bounds: &[[f64; 2]],
     joint_limits: &[[f64; 2]],
     samples: &[(Vec<f64>, Vec<f64>)],
     units: usize,
     beta_x: f64,
+    beta_q: Option<f64>,
     kmeans_iterations: usize,
     lambda: f64,
     seed: u64,
@@ -31,6 +33,9 @@ pub fn fit(
     // one-unit net and replace its parameters.
     let (x0, q0) = &samples[0];
     let mut net = Oarbf::new(task_bounds, joint_limits, x0, q0, beta_x, 1.0)?;
+    if let Some(b) = beta_q {
+        net.set_beta_q(b)?;
+    }
     let d = x0.len() + q0.len();
     let z: Vec<Vec<f64>> = samples.iter().map(|(x, q)| net.normalised(x, q)).collect();
     // k-means (Lloyd) from distinct random samples.
@@ -115,6 +120,7 @@ mod tests {
             &samples,
             12,
             5.0,
+            None,
             20,
             1e-6,
             1,
@@ -144,6 +150,7 @@ mod tests {
             &samples[..3],
             12,
             5.0,
+            None,
             5,
             1e-6,
             1

@@ -136,6 +136,19 @@ impl AssociativeGb {
     pub fn net(&self) -> &Oarbf {
         &self.net
     }
+
+    /// An explicit βq for the net instead of Eq. 5.2's n/m·βx (see
+    /// [`Oarbf::set_beta_q`]); only before the first sample.
+    pub fn set_beta_q(&mut self, beta_q: f64) -> Result<(), AssociativeError> {
+        if self.samples_total() > 0 {
+            return Err(BabbleError::Setup(
+                "beta_q can only be set before the net has learned anything".into(),
+            )
+            .into());
+        }
+        self.net.set_beta_q(beta_q)?;
+        Ok(())
+    }
     pub fn branches(&self) -> &[Branch] {
         &self.branches
     }
@@ -246,6 +259,10 @@ mod tests {
             1,
         )
         .unwrap();
+        // βq: Eq. 5.2 unless set before learning starts.
+        assert_eq!(a.net().beta_q(), 5.0);
+        a.set_beta_q(7.5).unwrap();
+        assert_eq!(a.net().beta_q(), 7.5);
         let run = |a: &mut AssociativeGb, epochs: usize| {
             for _ in 0..epochs {
                 loop {
@@ -264,6 +281,7 @@ mod tests {
             }
         };
         run(&mut a, 10);
+        assert!(a.set_beta_q(5.0).is_err(), "βq changed after learning");
         assert_eq!(a.net().units(), a.branches()[0].gb.llm().len());
         a.switch_to(1).unwrap();
         run(&mut a, 10);

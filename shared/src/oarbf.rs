@@ -230,8 +230,27 @@ impl Oarbf {
     pub fn joints(&self) -> usize {
         self.m
     }
+    pub fn beta_x(&self) -> f64 {
+        self.beta_x
+    }
     pub fn beta_q(&self) -> f64 {
         self.beta_q
+    }
+
+    /// Overrides Eq. 5.2's βq = (n/m)·βx with an explicit joint-space
+    /// spread (normalised units). The thesis tuned βx and βq by pattern
+    /// search to favour IK over FK (§5.3); a larger βq lets the joint half
+    /// select units more sharply (better branch separation and FK, coarser
+    /// IK). Call it before training: the output weights are learned for one
+    /// kernel.
+    pub fn set_beta_q(&mut self, beta_q: f64) -> Result<(), OarbfError> {
+        if !(beta_q > 0.0 && beta_q.is_finite()) {
+            return Err(OarbfError::Setup(format!(
+                "beta_q = {beta_q}: must be a finite number > 0"
+            )));
+        }
+        self.beta_q = beta_q;
+        Ok(())
     }
 
     fn check(&self, x: &[f64], q: &[f64]) -> Result<(), OarbfError> {
@@ -689,6 +708,14 @@ mod tests {
         )
         .unwrap();
         assert!((wide.beta_q() - 1.0).abs() < 1e-15, "n/m·βx = 2/10·5");
+        // An explicit βq replaces Eq. 5.2's; nonsense is refused.
+        let mut sharp = wide.clone();
+        sharp.set_beta_q(3.0).unwrap();
+        assert_eq!((sharp.beta_q(), sharp.beta_x), (3.0, 5.0));
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            assert!(sharp.set_beta_q(bad).is_err(), "{bad}");
+        }
+        assert_eq!(sharp.beta_q(), 3.0);
         // One unit: h = 1, ẑ = its column = z_home for any input.
         let mut q = Query::new(QueryParams::default(), 2, 4);
         let (mut qo, mut xo) = ([0.0], [0.0]);

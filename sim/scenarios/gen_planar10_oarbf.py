@@ -11,14 +11,17 @@ Chosen (the thesis leaves them open): the grid is 3 columns x 7 rows,
 x in {-0.60, -0.45, -0.30} m, y in {-0.60 .. 0.60} m every 0.2 m, between
 the two home positions; test goals uniform (seeded) in the same rectangle;
 joint limits [-pi, pi] for the base, [-pi/2, pi/2] for the others; sigma
-= 0.05; no OEMR (original Goal Babbling); 1000 + 1000 epochs instead of
-3000 + 3000 (the thesis says both learners converge within 200 epochs; the
-rest only shows stability).
+= 0.05; no OEMR (original Goal Babbling); 3000 + 3000 epochs, as the
+thesis (with 1000 + 1000 the LLM still missed the far corner goals:
+LLM IK on training goals 15.3 / 6.6 mm against 2.6 / 1.5 mm after 3000).
 
 Departures from the thesis, measured (README "OARBF"): eta = 0.3, not 0.01
 (our LLM does not learn at 0.01: ~1 m IK error after 1000 epochs); beta_x =
 20, not 5, and task bounds = the goal box with a 0.1-0.3 m margin, not the
 arm's reach (with beta_x = 5 the second branch overwrote the first).
+beta_q stays Eq. 5.2's n/m * beta_x = 4; bench/table531.sh also runs 6, 8
+and 12 (an explicit [oarbf] beta_q): sharper joint-space units keep more
+direct answers in their branch and cost IK accuracy (README "OARBF").
 """
 import math
 import random
@@ -62,10 +65,10 @@ max_iterations = 200
 [[branches]]
 name = "curvature-down"
 home = [""" + ", ".join(str(q) for q in HOME) + """]
-epochs = 1000
+epochs = 3000
 
 [[branches]]
 name = "curvature-up"
 home = [""" + ", ".join(str(-q) for q in HOME) + """]
-epochs = 1000
+epochs = 3000
 """)

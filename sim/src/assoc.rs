@@ -79,6 +79,7 @@ pub struct BranchResult {
 #[derive(Debug, Clone, Default)]
 pub struct AssocRun {
     pub units: usize,
+    pub beta_q: f64,
     pub prototypes: Vec<usize>,
     pub branches: Vec<BranchResult>,
     pub arbf: ArbfResult,
@@ -324,6 +325,7 @@ pub fn run_assoc_one(
         &kept,
         units,
         cfg.beta_x,
+        cfg.beta_q,
         20,
         ARBF_RIDGE,
         seed_of(sc, signal, run),
@@ -344,6 +346,7 @@ pub fn run_assoc_one(
     }
     AssocRun {
         units: a.net().units(),
+        beta_q: a.net().beta_q(),
         prototypes: a.branches().iter().map(|b| b.gb.llm().len()).collect(),
         branches,
         arbf: ArbfResult {
@@ -386,6 +389,9 @@ pub fn learn(
         seed,
     )
     .expect("scenario was validated");
+    if let Some(b) = cfg.beta_q {
+        a.set_beta_q(b).expect("scenario was validated");
+    }
     let mut obs_rng = Rng::derive(seed, &[0x0B5]);
     let mut x = vec![0.0; sc.robot.dim()];
     let mut total = 0u64;
@@ -439,6 +445,10 @@ pub struct AssocReport {
     pub signal: String,
     pub runs: usize,
     pub epochs_per_branch: Vec<u64>,
+    /// The net's spreads (normalised units): βx, and βq as used (the
+    /// scenario's `beta_q`, else n/m·βx by Eq. 5.2).
+    pub beta_x: f64,
+    pub beta_q: f64,
     pub units_mean: f64,
     pub prototypes_mean: Vec<f64>,
     /// Means over runs; `consistency` is the smallest over runs.
@@ -525,6 +535,8 @@ pub fn run_assoc_experiment(
         signal: signal.name().into(),
         runs,
         epochs_per_branch: epochs,
+        beta_x: sc.oarbf.as_ref().expect("an [oarbf] section").beta_x,
+        beta_q: results[0].beta_q,
         units_mean: mean(&|r| r.units as f64),
         prototypes_mean: (0..nb)
             .map(|b| mean(&|r: &AssocRun| r.prototypes[b] as f64))
@@ -548,8 +560,8 @@ pub fn run_assoc_experiment(
 pub fn format_assoc_report(r: &AssocReport) -> String {
     let mm = |v: f64| v * 1e3;
     let mut s = format!(
-        "scenario {}: {} runs, signal {}, epochs per branch {:?}; OARBF units {:.1} (LLM prototypes per branch {:?})\n\n",
-        r.scenario, r.runs, r.signal, r.epochs_per_branch, r.units_mean,
+        "scenario {}: {} runs, signal {}, epochs per branch {:?}; OARBF beta_x {}, beta_q {}, units {:.1} (LLM prototypes per branch {:?})\n\n",
+        r.scenario, r.runs, r.signal, r.epochs_per_branch, r.beta_x, r.beta_q, r.units_mean,
         r.prototypes_mean.iter().map(|p| format!("{p:.1}")).collect::<Vec<_>>()
     );
     s += &format!(

@@ -49,6 +49,7 @@ struct File {
 #[serde(deny_unknown_fields)]
 struct OarbfSection {
     beta_x: f64,
+    beta_q: Option<f64>,
     e_th: Option<f64>,
     max_iterations: Option<usize>,
 }
@@ -67,6 +68,8 @@ struct BranchSection {
 #[derive(Debug, Clone)]
 pub struct OarbfConfig {
     pub beta_x: f64,
+    /// Explicit joint-space spread; None: βq = n/m·βx (Eq. 5.2).
+    pub beta_q: Option<f64>,
     pub query: babble::oarbf::QueryParams,
 }
 
@@ -410,6 +413,13 @@ impl Scenario {
                     o.beta_x
                 ));
             }
+            if let Some(b) = o.beta_q {
+                if !(b > 0.0 && b.is_finite()) {
+                    problems.push(format!(
+                        "oarbf.beta_q = {b}: must be a finite number > 0 (or left out: n/m * beta_x)"
+                    ));
+                }
+            }
             if !(query.e_th > 0.0 && query.e_th.is_finite()) {
                 problems.push(format!(
                     "oarbf.e_th = {}: must be a finite number > 0 metres",
@@ -421,6 +431,7 @@ impl Scenario {
             }
             oarbf = Some(OarbfConfig {
                 beta_x: o.beta_x,
+                beta_q: o.beta_q,
                 query,
             });
         }
@@ -641,6 +652,17 @@ eta = 0.2
         )
         .unwrap();
         assert!(!ok.learning.extrinsic.enabled && ok.learning.extrinsic.max_epochs == 7);
+        let e = problems(&format!("{GOOD}\n[oarbf]\nbeta_x = 5.0\nbeta_q = -1.0\n"));
+        assert!(
+            e.contains("oarbf.beta_q = -1: must be a finite number > 0"),
+            "{e}"
+        );
+        let ok = Scenario::parse(
+            &format!("{GOOD}\n[oarbf]\nbeta_x = 5.0\nbeta_q = 2.5\n"),
+            "t",
+        )
+        .unwrap();
+        assert_eq!(ok.oarbf.unwrap().beta_q, Some(2.5));
         let e = problems(&GOOD.replace("eta = 0.2", "window = 3\nsignal = \"best\""));
         assert!(
             e.contains("learning.window = 3") && e.contains("learning.signal = \"best\""),

@@ -306,12 +306,12 @@ fn oarbf_branches_share_one_network() {
     let dir = TempDir::new("oarbf");
     let base =
         std::fs::read_to_string(workspace().join("sim/scenarios/planar10-oarbf.toml")).unwrap();
-    assert_eq!(base.matches("epochs = 1000").count(), 2);
+    assert_eq!(base.matches("epochs = 3000").count(), 2);
     assert_eq!(base.matches("max_iterations = 200").count(), 1);
     let sc = dir.path().join("short.toml");
     std::fs::write(
         &sc,
-        base.replace("epochs = 1000", "epochs = 50")
+        base.replace("epochs = 3000", "epochs = 50")
             .replace("max_iterations = 200", "max_iterations = 30"),
     )
     .unwrap();
@@ -345,6 +345,11 @@ fn oarbf_branches_share_one_network() {
     );
     let b = r["branches"].as_array().unwrap();
     assert_eq!(b.len(), 2);
+    // Eq. 5.2: beta_q = n/m * beta_x = 2/10 * 20.
+    assert_eq!(
+        (r["beta_x"].as_f64(), r["beta_q"].as_f64()),
+        (Some(20.0), Some(4.0))
+    );
     // The offline ARBF baseline ran on the same run's samples.
     let arbf = &r["arbf"];
     assert_eq!(arbf["units"], 300);
