@@ -11,7 +11,7 @@
 //! previous generation and both logs are intact. A pre-generation
 //! `learner.bin` is read as generation 0.
 
-use crate::journal::{self, Journal, Record};
+use crate::journal::{self, Journal, Record, SyncPolicy};
 use crate::learner::Learner;
 use anyhow::{bail, Context, Result};
 use std::fs::{self, File};
@@ -156,7 +156,7 @@ pub fn recover(dir: &Path) -> Result<Option<Recovered>> {
         if !p.exists() {
             if g == g0 {
                 // A crash between a snapshot and its log: an empty log.
-                Journal::create(&p, g, 1)?;
+                Journal::create(&p, g, SyncPolicy::EVERY_RECORD)?;
                 log_valid_len = Some(fs::metadata(&p)?.len());
                 gen = g;
             }
@@ -173,7 +173,7 @@ pub fn recover(dir: &Path) -> Result<Option<Recovered>> {
         }
         if l.base_gen == u64::MAX {
             // The log's header itself was cut: rewrite it empty.
-            Journal::create(&p, g, 1)?;
+            Journal::create(&p, g, SyncPolicy::EVERY_RECORD)?;
             gen = g;
             log_valid_len = Some(fs::metadata(&p)?.len());
             break;
@@ -210,31 +210,31 @@ pub struct Store {
     dir: PathBuf,
     gen: u64,
     journal: Journal,
-    sync_every: u32,
+    policy: SyncPolicy,
 }
 
 impl Store {
     /// A fresh state directory: snapshot 1 of the new learner and its log.
-    pub fn create(dir: &Path, learner: &Learner, sync_every: u32) -> Result<Store> {
+    pub fn create(dir: &Path, learner: &Learner, policy: SyncPolicy) -> Result<Store> {
         write_snapshot(dir, 1, learner)?;
-        let journal = Journal::create(&log_path(dir, 1), 1, sync_every)?;
+        let journal = Journal::create(&log_path(dir, 1), 1, policy)?;
         Ok(Store {
             dir: dir.to_path_buf(),
             gen: 1,
             journal,
-            sync_every,
+            policy,
         })
     }
 
     /// Continues after recovery: appends go to log `gen` (cut to its good
     /// length).
-    pub fn resume(dir: &Path, gen: u64, valid_len: u64, sync_every: u32) -> Result<Store> {
-        let journal = Journal::append_to(&log_path(dir, gen), valid_len, sync_every)?;
+    pub fn resume(dir: &Path, gen: u64, valid_len: u64, policy: SyncPolicy) -> Result<Store> {
+        let journal = Journal::append_to(&log_path(dir, gen), valid_len, policy)?;
         Ok(Store {
             dir: dir.to_path_buf(),
             gen,
             journal,
-            sync_every,
+            policy,
         })
     }
 
@@ -244,6 +244,11 @@ impl Store {
 
     pub fn sync(&mut self) -> Result<()> {
         Ok(self.journal.sync()?)
+    }
+
+    /// fsync the log if records have waited the policy's interval.
+    pub fn sync_if_due(&mut self) -> Result<()> {
+        Ok(self.journal.sync_if_due()?)
     }
 
     /// The newest snapshot's path.
@@ -258,7 +263,7 @@ impl Store {
         self.journal.sync()?;
         let next = self.gen + 1;
         write_snapshot(&self.dir, next, learner)?;
-        self.journal = Journal::create(&log_path(&self.dir, next), next, self.sync_every)?;
+        self.journal = Journal::create(&log_path(&self.dir, next), next, self.policy)?;
         let old = self.gen.checked_sub(1);
         self.gen = next;
         if let Some(old) = old {

@@ -12,6 +12,11 @@ pub const DEFAULT_RATE_HZ: f64 = 100.0;
 pub const DEFAULT_SETTLE_TOL_RAD: f64 = 2e-3;
 pub const DEFAULT_DWELL_S: f64 = 0.05;
 pub const DEFAULT_CONNECT_TIMEOUT_S: f64 = 10.0;
+/// The sample log's fsync bounds: a power cut loses at most 50 ms or 1000
+/// records (a robot's sample takes longer than 50 ms, so there every
+/// record is fsynced as it is written; a lockstep run syncs in groups).
+pub const DEFAULT_LOG_FSYNC_EVERY: u32 = 1000;
+pub const DEFAULT_LOG_FSYNC_MS: u64 = 50;
 
 /// How the daemon drives the robot.
 #[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
@@ -43,6 +48,7 @@ pub struct FileConfig {
     pub spawn_sim: Option<bool>,
     pub status_out: Option<PathBuf>,
     pub log_fsync_every: Option<u32>,
+    pub log_fsync_ms: Option<u64>,
 }
 
 impl FileConfig {
@@ -85,6 +91,7 @@ pub struct CliSettings {
     pub sim: bool,
     pub status_out: Option<PathBuf>,
     pub log_fsync_every: Option<u32>,
+    pub log_fsync_ms: Option<u64>,
 }
 
 /// Resolved, checked settings.
@@ -105,11 +112,20 @@ pub struct Settings {
     pub max_epochs: Option<u64>,
     pub sim: bool,
     pub status_out: Option<PathBuf>,
-    /// fsync the sample log after this many records.
+    /// fsync the sample log after this many records...
     pub log_fsync_every: u32,
+    /// ...or once the last fsync is this old (ms; 0: every record).
+    pub log_fsync_ms: u64,
 }
 
 impl Settings {
+    pub fn sync_policy(&self) -> crate::journal::SyncPolicy {
+        crate::journal::SyncPolicy {
+            every: self.log_fsync_every,
+            interval: std::time::Duration::from_millis(self.log_fsync_ms),
+        }
+    }
+
     /// Command line over file over defaults. `state_directory` is systemd's
     /// `$STATE_DIRECTORY` (from `StateDirectory=`), used when neither names
     /// a state directory.
@@ -150,7 +166,14 @@ impl Settings {
             max_epochs: cli.max_epochs.or(file.max_epochs),
             sim: cli.sim || file.spawn_sim.unwrap_or(false),
             status_out: cli.status_out.or(file.status_out),
-            log_fsync_every: cli.log_fsync_every.or(file.log_fsync_every).unwrap_or(1),
+            log_fsync_every: cli
+                .log_fsync_every
+                .or(file.log_fsync_every)
+                .unwrap_or(DEFAULT_LOG_FSYNC_EVERY),
+            log_fsync_ms: cli
+                .log_fsync_ms
+                .or(file.log_fsync_ms)
+                .unwrap_or(DEFAULT_LOG_FSYNC_MS),
         };
         s.check()?;
         Ok(s)
@@ -195,6 +218,12 @@ impl Settings {
             bail!(
                 "log_fsync_every {}: must lie in 1..=100000 records",
                 self.log_fsync_every
+            );
+        }
+        if self.log_fsync_ms > 10_000 {
+            bail!(
+                "log_fsync_ms {}: must lie in 0..=10000 milliseconds",
+                self.log_fsync_ms
             );
         }
         if self.max_epochs == Some(0) {
@@ -253,6 +282,7 @@ mod tests {
             "connect_timeout_s = inf",
             "max_epochs = 0",
             "log_fsync_every = 0",
+            "log_fsync_ms = 20000",
             "prefix = \"\"",
             "prefix = \"a/b\"",
         ] {

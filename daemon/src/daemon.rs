@@ -196,8 +196,11 @@ impl Daemon {
         s
     }
 
-    /// Periodic work: status at ≥ 2 Hz, model snapshot for the queries.
-    pub fn tick(&mut self) {
+    /// Periodic work: status at ≥ 2 Hz, model snapshot for the queries,
+    /// the sample log's time-bound fsync. A log that cannot be written
+    /// stops the daemon.
+    pub fn tick(&mut self) -> Result<()> {
+        self.store.sync_if_due()?;
         if self.last_status.elapsed() >= STATUS_EVERY {
             self.publish_status(self.mode());
         }
@@ -213,6 +216,7 @@ impl Daemon {
             )));
             self.last_snapshot = Instant::now();
         }
+        Ok(())
     }
 
     /// Requests from the query thread; call at safe points only. An error

@@ -15,7 +15,27 @@ use serde::{Deserialize, Serialize};
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 use thiserror::Error;
+
+/// When appended records are fsynced: as soon as `every` records are
+/// unsynced, or when the last fsync is `interval` old (checked on append
+/// and by [`Journal::sync_if_due`]). A power cut loses at most that; a
+/// process crash loses nothing written (the page cache survives it). With
+/// a robot's seconds per sample every record is fsynced as it is written;
+/// a lockstep sim run writes thousands per second and syncs in groups.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SyncPolicy {
+    pub every: u32,
+    pub interval: Duration,
+}
+
+impl SyncPolicy {
+    pub const EVERY_RECORD: SyncPolicy = SyncPolicy {
+        every: 1,
+        interval: Duration::ZERO,
+    };
+}
 
 pub const MAGIC: [u8; 8] = *b"BABBLOG\0";
 pub const VERSION: u32 = 1;
@@ -157,16 +177,16 @@ pub fn read(path: &Path) -> Result<ReadLog, JournalError> {
 pub struct Journal {
     file: File,
     path: PathBuf,
-    /// fsync after this many records (1: every record).
-    sync_every: u32,
+    policy: SyncPolicy,
     unsynced: u32,
+    last_sync: Instant,
     buf: Vec<u8>,
 }
 
 impl Journal {
     /// A new, empty log continuing snapshot `base_gen` (file and directory
     /// fsynced before it is used).
-    pub fn create(path: &Path, base_gen: u64, sync_every: u32) -> Result<Journal, JournalError> {
+    pub fn create(path: &Path, base_gen: u64, policy: SyncPolicy) -> Result<Journal, JournalError> {
         let mut file = File::create(path).map_err(io(path))?;
         file.write_all(&header(base_gen)).map_err(io(path))?;
         file.sync_all().map_err(io(path))?;
@@ -175,7 +195,7 @@ impl Journal {
                 .and_then(|d| d.sync_all())
                 .map_err(io(dir))?;
         }
-        Ok(Self::with(file, path, sync_every))
+        Ok(Self::with(file, path, policy))
     }
 
     /// Continues an existing log after its last good record (a dropped
@@ -183,7 +203,7 @@ impl Journal {
     pub fn append_to(
         path: &Path,
         valid_len: u64,
-        sync_every: u32,
+        policy: SyncPolicy,
     ) -> Result<Journal, JournalError> {
         let mut file = OpenOptions::new()
             .write(true)
@@ -192,21 +212,25 @@ impl Journal {
         file.set_len(valid_len).map_err(io(path))?;
         file.seek(SeekFrom::End(0)).map_err(io(path))?;
         file.sync_all().map_err(io(path))?;
-        Ok(Self::with(file, path, sync_every))
+        Ok(Self::with(file, path, policy))
     }
 
-    fn with(file: File, path: &Path, sync_every: u32) -> Journal {
+    fn with(file: File, path: &Path, policy: SyncPolicy) -> Journal {
         Journal {
             file,
             path: path.to_path_buf(),
-            sync_every: sync_every.max(1),
+            policy: SyncPolicy {
+                every: policy.every.max(1),
+                ..policy
+            },
             unsynced: 0,
+            last_sync: Instant::now(),
             buf: Vec::with_capacity(512),
         }
     }
 
     /// Appends one record with a single write(2) (so a kill leaves either
-    /// all of it or a detectable partial tail), fsynced per `sync_every`.
+    /// all of it or a detectable partial tail), fsynced per the policy.
     pub fn append(&mut self, r: &Record) -> Result<(), JournalError> {
         let payload = bincode::serde::encode_to_vec(r, bincode::config::standard())
             .map_err(|e| JournalError::Encode(e.to_string()))?;
@@ -218,7 +242,22 @@ impl Journal {
         self.buf.extend_from_slice(&payload);
         self.file.write_all(&self.buf).map_err(io(&self.path))?;
         self.unsynced += 1;
-        if self.unsynced >= self.sync_every {
+        if self.unsynced >= self.policy.every || self.last_sync.elapsed() >= self.policy.interval {
+            self.sync()?;
+        }
+        Ok(())
+    }
+
+    /// Records written but not yet fsynced.
+    #[cfg(test)]
+    pub fn unsynced(&self) -> u32 {
+        self.unsynced
+    }
+
+    /// The time bound of the policy, for callers that go idle with records
+    /// unsynced (the daemon calls it on every tick).
+    pub fn sync_if_due(&mut self) -> Result<(), JournalError> {
+        if self.unsynced > 0 && self.last_sync.elapsed() >= self.policy.interval {
             self.sync()?;
         }
         Ok(())
@@ -229,6 +268,7 @@ impl Journal {
             self.file.sync_data().map_err(io(&self.path))?;
             self.unsynced = 0;
         }
+        self.last_sync = Instant::now();
         Ok(())
     }
 }
@@ -254,7 +294,7 @@ mod tests {
     fn records_round_trip_and_appending_continues() {
         let d = tmp("rt");
         let p = d.join("samples.1.log");
-        let mut j = Journal::create(&p, 7, 1).unwrap();
+        let mut j = Journal::create(&p, 7, SyncPolicy::EVERY_RECORD).unwrap();
         let mut want = vec![
             sample(0),
             Record::Demo {
@@ -271,7 +311,7 @@ mod tests {
         let l = read(&p).unwrap();
         assert_eq!((l.base_gen, l.dropped_bytes), (7, 0));
         assert_eq!(l.records, want);
-        let mut j = Journal::append_to(&p, l.valid_len, 1).unwrap();
+        let mut j = Journal::append_to(&p, l.valid_len, SyncPolicy::EVERY_RECORD).unwrap();
         j.append(&sample(9)).unwrap();
         want.push(sample(9));
         assert_eq!(read(&p).unwrap().records, want);
@@ -282,7 +322,7 @@ mod tests {
     fn a_truncated_tail_is_dropped_at_every_cut() {
         let d = tmp("cut");
         let p = d.join("samples.1.log");
-        let mut j = Journal::create(&p, 1, 1).unwrap();
+        let mut j = Journal::create(&p, 1, SyncPolicy::EVERY_RECORD).unwrap();
         for i in 0..5 {
             j.append(&sample(i)).unwrap();
         }
@@ -306,7 +346,7 @@ mod tests {
             assert_eq!(l.records.len(), kept, "cut at {n}");
             assert_eq!(l.valid_len + l.dropped_bytes, n as u64);
             // appending after a cut gives a clean log again
-            let mut j = Journal::append_to(&p, l.valid_len, 1).unwrap();
+            let mut j = Journal::append_to(&p, l.valid_len, SyncPolicy::EVERY_RECORD).unwrap();
             j.append(&sample(42)).unwrap();
             let again = read(&p).unwrap();
             assert_eq!(again.dropped_bytes, 0);
@@ -315,11 +355,75 @@ mod tests {
         std::fs::remove_dir_all(&d).unwrap();
     }
 
+    /// The two bounds of the sync policy: a record count and the age of
+    /// the last fsync (0: every record).
+    #[test]
+    fn records_are_fsynced_by_count_or_by_age() {
+        let d = tmp("policy");
+        let p = d.join("samples.1.log");
+        let hour = Duration::from_secs(3600);
+        let mut j = Journal::create(
+            &p,
+            1,
+            SyncPolicy {
+                every: 3,
+                interval: hour,
+            },
+        )
+        .unwrap();
+        j.append(&sample(0)).unwrap();
+        j.append(&sample(1)).unwrap();
+        assert_eq!(j.unsynced(), 2);
+        j.sync_if_due().unwrap();
+        assert_eq!(j.unsynced(), 2, "not due for an hour");
+        j.append(&sample(2)).unwrap();
+        assert_eq!(j.unsynced(), 0, "the third record reaches the count");
+        drop(j);
+        let l = read(&p).unwrap();
+        let mut j = Journal::append_to(
+            &p,
+            l.valid_len,
+            SyncPolicy {
+                every: 1000,
+                interval: Duration::ZERO,
+            },
+        )
+        .unwrap();
+        j.append(&sample(3)).unwrap();
+        assert_eq!(j.unsynced(), 0, "interval 0: every record");
+        drop(j);
+        let l = read(&p).unwrap();
+        let mut j = Journal::append_to(
+            &p,
+            l.valid_len,
+            SyncPolicy {
+                every: 1000,
+                interval: hour,
+            },
+        )
+        .unwrap();
+        j.append(&sample(4)).unwrap();
+        assert_eq!(j.unsynced(), 1);
+        j.policy.interval = Duration::ZERO; // the hour has passed
+        j.sync_if_due().unwrap();
+        assert_eq!(j.unsynced(), 0);
+        drop(j);
+        assert_eq!(read(&p).unwrap().records.len(), 5);
+    }
+
     #[test]
     fn a_flipped_bit_stops_the_replay_there_and_a_foreign_file_is_refused() {
         let d = tmp("flip");
         let p = d.join("samples.1.log");
-        let mut j = Journal::create(&p, 1, 8).unwrap();
+        let mut j = Journal::create(
+            &p,
+            1,
+            SyncPolicy {
+                every: 8,
+                interval: Duration::from_secs(3600),
+            },
+        )
+        .unwrap();
         for i in 0..4 {
             j.append(&sample(i)).unwrap();
         }

@@ -34,7 +34,7 @@ pub fn run(
         if d.sess.at_safe_point() {
             d.handle_requests()?;
         }
-        d.tick();
+        d.tick()?;
         if d.paused || d.safety_fault.is_some() {
             std::thread::sleep(Duration::from_millis(20));
             continue;
@@ -59,7 +59,7 @@ pub fn run(
                     tracing::warn!("{}", d.reason);
                     d.publish_status(d.mode());
                 }
-                d.tick();
+                d.tick()?;
                 d.stats.beat_loop();
                 d.stats.beat_learner();
                 if stop.load(Ordering::Relaxed) {

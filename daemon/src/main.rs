@@ -95,9 +95,12 @@ struct Args {
     /// On a clean stop, write the final status JSON here.
     #[arg(long)]
     status_out: Option<PathBuf>,
-    /// fsync the sample log after this many records [default: 1, every sample].
+    /// fsync the sample log once this many records are unsynced [default: 1000]...
     #[arg(long)]
     log_fsync_every: Option<u32>,
+    /// ...or once the last fsync is this many ms old [default: 50; 0: every record].
+    #[arg(long)]
+    log_fsync_ms: Option<u64>,
     /// Seconds to wait for the robot before giving up [default: 10].
     #[arg(long)]
     connect_timeout_s: Option<f64>,
@@ -132,6 +135,7 @@ impl Args {
             sim: self.sim,
             status_out: self.status_out.clone(),
             log_fsync_every: self.log_fsync_every,
+            log_fsync_ms: self.log_fsync_ms,
         };
         let s = Settings::resolve(
             cli,
@@ -421,7 +425,7 @@ fn recover_state(s: &Settings, sc: &Scenario) -> Result<Option<(Session, Store)>
         rep.home_requests,
         log.display()
     );
-    let mut store = Store::resume(&s.state_dir, r.gen, r.log_valid_len, s.log_fsync_every)?;
+    let mut store = Store::resume(&s.state_dir, r.gen, r.log_valid_len, s.sync_policy())?;
     // Bound the next start-up's replay.
     if rep.records > 0 && sess.can_snapshot() {
         store.snapshot(&sess.learner)?;
@@ -499,7 +503,7 @@ fn run(
             Some(s) => s,
             None => {
                 let l = new_learner(&sc, x)?;
-                let store = Store::create(&args.state_dir, &l, args.log_fsync_every)?;
+                let store = Store::create(&args.state_dir, &l, args.sync_policy())?;
                 (Session::new(l, sc.test.clone(), schedule(&sc)), store)
             }
         };

@@ -405,7 +405,7 @@ pub fn learn(d: &mut Daemon, sh: &Shared) -> Result<()> {
             tracing::info!("robot answers again and is enabled; resuming");
             d.reason.clear();
         }
-        d.tick();
+        d.tick()?;
         // Overrun bursts: logged here, at most once a second, never by the loop.
         if last_overrun_check.elapsed() >= Duration::from_secs(1) {
             let o = sh.stats.overruns();

@@ -119,7 +119,7 @@ impl Lcg {
 #[test]
 fn kill_9_at_20_random_moments_loses_nothing() {
     let _one = one_at_a_time();
-    kill_9_at_20_random_moments(SCENARIO, 400, "kill9");
+    kill_9_at_20_random_moments(SCENARIO, 2500, "kill9");
 }
 
 /// The same with solution branches: the kills fall before, during and
@@ -135,7 +135,7 @@ fn kill_9_with_solution_branches_loses_nothing() {
     assert_eq!(text.matches("epochs = 100\n").count(), 1);
     let sc = dir.path().join("branches.toml");
     std::fs::write(&sc, text.replace("epochs = 100\n", "epochs = 8\n")).unwrap();
-    let log = kill_9_at_20_random_moments(sc.to_str().unwrap(), 300, "kill9-branches");
+    let log = kill_9_at_20_random_moments(sc.to_str().unwrap(), 2000, "kill9-branches");
     assert!(
         log.contains("branch 1 (\"curvature-up\") started"),
         "the second branch did not start during the killed runs"
