@@ -379,29 +379,18 @@ mod tests {
         j.append(&sample(2)).unwrap();
         assert_eq!(j.unsynced(), 0, "the third record reaches the count");
         drop(j);
-        let l = read(&p).unwrap();
-        let mut j = Journal::append_to(
-            &p,
-            l.valid_len,
-            SyncPolicy {
+        let reopen = |interval| {
+            let policy = SyncPolicy {
                 every: 1000,
-                interval: Duration::ZERO,
-            },
-        )
-        .unwrap();
+                interval,
+            };
+            Journal::append_to(&p, read(&p).unwrap().valid_len, policy).unwrap()
+        };
+        let mut j = reopen(Duration::ZERO);
         j.append(&sample(3)).unwrap();
         assert_eq!(j.unsynced(), 0, "interval 0: every record");
         drop(j);
-        let l = read(&p).unwrap();
-        let mut j = Journal::append_to(
-            &p,
-            l.valid_len,
-            SyncPolicy {
-                every: 1000,
-                interval: hour,
-            },
-        )
-        .unwrap();
+        let mut j = reopen(hour);
         j.append(&sample(4)).unwrap();
         assert_eq!(j.unsynced(), 1);
         j.policy.interval = Duration::ZERO; // the hour has passed
