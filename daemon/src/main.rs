@@ -356,9 +356,11 @@ fn changed_parameters(learner: &Learner, sc: &Scenario) -> Vec<String> {
     }
     if let (Some(a), Some(o)) = (learner.assoc(), &sc.oarbf) {
         let net = a.net();
-        let beta_q = o
-            .beta_q
-            .unwrap_or(net.input_dim() as f64 / net.joints() as f64 * o.beta_x);
+        let beta_q = o.beta_q.unwrap_or(babble::oarbf::eq_5_2_beta_q(
+            net.input_dim(),
+            net.joints(),
+            o.beta_x,
+        ));
         if net.beta_x() != o.beta_x {
             out.push(format!("oarbf.beta_x {} -> {}", net.beta_x(), o.beta_x));
         }
@@ -686,6 +688,10 @@ mod tests {
             changed_parameters(&learner, &edited),
             ["learning.eta 0.3 -> 0.25", "oarbf.beta_q 4 -> 5"]
         );
+        // A new learner takes the scenario's explicit beta_q.
+        let sharp = new_learner(&edited, &edited.x_home).unwrap();
+        assert_eq!(sharp.assoc().unwrap().net().beta_q(), 5.0);
+        assert!(changed_parameters(&sharp, &edited).is_empty());
         let plain = scenario("sim/scenarios/planar10.toml", &same);
         let learner = new_learner(&plain, &plain.x_home).unwrap();
         assert!(changed_parameters(&learner, &plain).is_empty());

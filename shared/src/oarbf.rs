@@ -130,6 +130,11 @@ fn exp_nonpositive(r: f64) -> f64 {
     f64::from_bits(((k + 1023) as u64) << 52) * p
 }
 
+/// Eq. 5.2: βq = (n/m)·βx for n task and m joint coordinates.
+pub fn eq_5_2_beta_q(n: usize, m: usize, beta_x: f64) -> f64 {
+    n as f64 / m as f64 * beta_x
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Oarbf {
     n: usize,
@@ -189,7 +194,7 @@ impl Oarbf {
             n,
             m,
             beta_x,
-            beta_q: n as f64 / m as f64 * beta_x,
+            beta_q: eq_5_2_beta_q(n, m, beta_x),
             eta,
             lo: task_bounds
                 .iter()
