@@ -150,7 +150,7 @@ fn kill_9_at_20_random_moments(sc: &str, epochs: u64, tag: &str) -> String {
     // that the 20 runs together last at most 40 % of the uninterrupted
     // run, so no run can reach the end before its kill (the margin covers
     // load changes between the reference and the killed runs).
-    const LO: u64 = 60;
+    const LO: u64 = 100;
     let budget_ms = took.as_millis() as u64 * 2 / 5;
     let hi = (2 * budget_ms / 20).saturating_sub(LO).min(450);
     assert!(
