@@ -142,6 +142,153 @@ fn kill_9_with_solution_branches_loses_nothing() {
     );
 }
 
+/// The static configs iceoryx2 holds for babble's services on `prefix`,
+/// with their modes (0600: creation unfinished, perhaps still empty; 0400:
+/// finalized). Found by name (the file name is a hash of service name and
+/// messaging pattern), since an unfinished one may have no content yet.
+fn static_configs(prefix: &str) -> Vec<(PathBuf, u32)> {
+    use babble::protocol::{repair::static_config_path, services as sv};
+    use iceoryx2::prelude::{ipc, MessagingPattern as M};
+    use std::os::unix::fs::PermissionsExt;
+    let config = iceoryx2::config::Config::global_config();
+    let mut found = Vec::new();
+    for s in [
+        sv::COMMAND,
+        sv::STATE,
+        sv::DEMO,
+        sv::DEMO_OBSERVED,
+        sv::IK,
+        sv::FK,
+    ]
+    .into_iter()
+    .chain([sv::CONTROL, sv::STATUS, sv::QUERY, sv::ANSWER])
+    {
+        for (name, pattern) in [
+            (sv::name(prefix, s).unwrap(), M::PublishSubscribe),
+            (sv::name(prefix, s).unwrap(), M::RequestResponse),
+            (sv::event_name(prefix, s).unwrap(), M::Event),
+        ] {
+            let f = static_config_path::<ipc::Service>(config, &name, pattern);
+            if let Ok(m) = std::fs::metadata(&f) {
+                found.push((f, m.permissions().mode() & 0o777));
+            }
+        }
+    }
+    found
+}
+
+/// A helper (tests/src/bin) that creates and removes babbled's services on
+/// `prefix` in a loop, killed -9 at random moments until a kill has left one
+/// half-created (at most 200 tries); the kill moment in µs after the spawn.
+fn leave_a_service_half_created(prefix: &str) -> u64 {
+    let mut rng = Lcg(0xc0ff_ee26);
+    for _ in 0..200 {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_create-services-forever"))
+            .arg(prefix)
+            .spawn()
+            .unwrap();
+        let us = rng.next_ms(20_000, 400_000);
+        std::thread::sleep(Duration::from_micros(us));
+        child.kill().unwrap();
+        child.wait().unwrap();
+        if static_configs(prefix)
+            .iter()
+            .any(|(_, mode)| *mode & 0o200 != 0)
+        {
+            return us;
+        }
+    }
+    panic!("200 kills of the helper left no service of '{prefix}' half-created");
+}
+
+/// When, after its spawn, babbled creates its IPC services: watched on one
+/// uninterrupted start (the sim's services exist already).
+fn service_creation_window(prefix: &str, dir: &TempDir) -> (Duration, Duration) {
+    let before = static_configs(prefix).len();
+    let state = dir.path().join("probe-state");
+    let log = dir.path().join("probe.log");
+    let t0 = Instant::now();
+    let mut child = daemon(SCENARIO, prefix, &state, 1, &log).spawn().unwrap();
+    let (mut first, mut last, mut seen) = (None, Duration::ZERO, before);
+    while child.try_wait().unwrap().is_none() {
+        let n = static_configs(prefix).len();
+        if n > seen {
+            let t = t0.elapsed();
+            first.get_or_insert(t);
+            last = t;
+            seen = n;
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(child.wait().unwrap().success(), "{text}");
+    let first = first.unwrap_or_else(|| panic!("no service of '{prefix}' appeared: {text}"));
+    (
+        first.saturating_sub(Duration::from_millis(5)),
+        last + Duration::from_millis(5),
+    )
+}
+
+/// A kill -9 while a process creates an IPC service can leave the service
+/// half-created (its static config created but not finalized); iceoryx2
+/// alone then refuses every later open or create of it with
+/// HangsInCreation, so babbled could not start again on that prefix.
+/// (1) A service of babbled's made half-created by killing a helper that
+/// creates them in a loop: babbled must repair it (log line) and run to its
+/// end. (2) 20 kills of babbled itself at random moments of the start-up
+/// window where it creates its services (measured on one start), then a
+/// start that must run to its end. Nothing of the prefix may be left once
+/// daemon and sim have stopped.
+#[test]
+fn kill_9_during_service_creation_never_blocks_the_next_start() {
+    let _one = one_at_a_time();
+    let dir = TempDir::new("kill9-startup");
+    let prefix = unique_prefix("dur-start");
+    let sim_log = dir.path().join("sim.log");
+    let s = sim(SCENARIO, &prefix, &sim_log);
+    let state = dir.path().join("state");
+
+    let at = leave_a_service_half_created(&prefix);
+    let unfinished: Vec<_> = static_configs(&prefix)
+        .into_iter()
+        .filter(|(_, mode)| mode & 0o200 != 0)
+        .collect();
+    let log = dir.path().join("repair.log");
+    let status = run_to_end(SCENARIO, &prefix, &state, 3, &log);
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(
+        status.success(),
+        "babbled did not start after the helper's kill at {at} µs left {unfinished:?}:\n{text}"
+    );
+    assert!(
+        text.contains("half-created"),
+        "no repair logged for {unfinished:?}:\n{text}"
+    );
+
+    let (from, to) = service_creation_window(&prefix, &dir);
+    let mut rng = Lcg(0x57a7_2026);
+    for i in 0..20 {
+        let log = dir.path().join(format!("run{i}.log"));
+        let mut child = daemon(SCENARIO, &prefix, &state, 200, &log)
+            .spawn()
+            .unwrap();
+        let us = rng.next_ms(from.as_micros() as u64, to.as_micros() as u64 + 1);
+        std::thread::sleep(Duration::from_micros(us));
+        child.kill().unwrap(); // SIGKILL (or a no-op on a run that ended)
+        child.wait().unwrap();
+    }
+    let last_log = dir.path().join("final.log");
+    let status = run_to_end(SCENARIO, &prefix, &state, 200, &last_log);
+    let text = std::fs::read_to_string(&last_log).unwrap();
+    assert!(
+        status.success(),
+        "the start after 20 kills in {from:?}..{to:?} failed:\n{text}"
+    );
+    stop_sim(s, &sim_log);
+    let left = static_configs(&prefix);
+    assert!(left.is_empty(), "left after both stopped: {left:?}");
+}
+
 /// Returns the killed runs' logs, concatenated.
 fn kill_9_at_20_random_moments(sc: &str, epochs: u64, tag: &str) -> String {
     let dir = TempDir::new(tag);

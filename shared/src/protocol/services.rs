@@ -36,6 +36,7 @@ pub const MAX_ACTIVE_REQUESTS: usize = 8;
 pub const MAX_SUBSCRIBERS: usize = 16;
 pub const MAX_NODES: usize = 64;
 
+use super::repair::{self, Repair};
 use core::fmt::Debug;
 use iceoryx2::service::port_factory::{
     event as ev, publish_subscribe as ps, request_response as rr,
@@ -49,6 +50,106 @@ fn open_error(name: &ServiceName, e: impl Debug) -> String {
     )
 }
 
+/// Open-or-create errors that mean "left half-created": a creator died
+/// before it finished (see [`super::repair`]).
+pub trait HalfCreated {
+    fn half_created(&self) -> bool;
+}
+
+impl HalfCreated
+    for iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError
+{
+    fn half_created(&self) -> bool {
+        use iceoryx2::service::builder::publish_subscribe::{
+            PublishSubscribeCreateError as C, PublishSubscribeOpenError as O,
+        };
+        matches!(
+            self,
+            Self::PublishSubscribeOpenError(O::HangsInCreation)
+                | Self::PublishSubscribeCreateError(
+                    C::HangsInCreation | C::IsBeingCreatedByAnotherInstance
+                )
+                | Self::SystemInFlux
+        )
+    }
+}
+
+impl HalfCreated
+    for iceoryx2::service::builder::request_response::RequestResponseOpenOrCreateError
+{
+    fn half_created(&self) -> bool {
+        use iceoryx2::service::builder::request_response::{
+            RequestResponseCreateError as C, RequestResponseOpenError as O,
+        };
+        matches!(
+            self,
+            Self::RequestResponseOpenError(O::HangsInCreation)
+                | Self::RequestResponseCreateError(
+                    C::HangsInCreation | C::IsBeingCreatedByAnotherInstance
+                )
+                | Self::SystemInFlux
+        )
+    }
+}
+
+impl HalfCreated for iceoryx2::service::builder::event::EventOpenOrCreateError {
+    fn half_created(&self) -> bool {
+        use iceoryx2::service::builder::event::{EventCreateError as C, EventOpenError as O};
+        matches!(
+            self,
+            Self::EventOpenError(O::HangsInCreation)
+                | Self::EventCreateError(C::IsBeingCreatedByAnotherInstance)
+                | Self::SystemInFlux
+        )
+    }
+}
+
+/// Repairs before giving up on a half-created service.
+const REPAIRS: usize = 3;
+
+/// `open()` (an `open_or_create`); if the service is left half-created by a
+/// killed process, removes it when nobody uses it ([`super::repair`]) and
+/// tries again.
+fn open_or_repair<S: Service, F, E: Debug + HalfCreated>(
+    node: &Node<S>,
+    n: &ServiceName,
+    pattern: MessagingPattern,
+    mut open: impl FnMut() -> Result<F, E>,
+) -> Result<F, String> {
+    let mut last = match open() {
+        Ok(f) => return Ok(f),
+        Err(e) if e.half_created() => e,
+        Err(e) => return Err(open_error(n, e)),
+    };
+    for _ in 0..REPAIRS {
+        match repair::repair(node, n, pattern).map_err(|r| format!("{}; {r}", open_error(n, &last)))? {
+            Repair::InUse { static_config, nodes } => {
+                return Err(format!(
+                    "cannot open IPC service '{}': {last:?}: it is half-created and IPC node(s) {nodes:?} that may be alive hold it; stop the other process on this prefix (or use another --prefix); if none runs, remove {}",
+                    n.as_str(),
+                    static_config.display()
+                ))
+            }
+            Repair::RemovedUnfinished(p) | Repair::RemovedOrphan(p) => tracing::warn!(
+                service = n.as_str(),
+                file = %p.display(),
+                "removed an IPC service that a killed process had left half-created"
+            ),
+            Repair::Nothing => {}
+        }
+        match open() {
+            Ok(f) => return Ok(f),
+            Err(e) if e.half_created() => last = e,
+            Err(e) => return Err(open_error(n, e)),
+        }
+    }
+    Err(format!(
+        "{} (still half-created after {REPAIRS} repairs; if no process uses this prefix, remove {})",
+        open_error(n, last),
+        repair::static_config_path::<S>(node.config(), n, pattern).display()
+    ))
+}
+
 /// A publish-subscribe service with babble's QoS.
 pub fn pubsub<S: Service, T: Debug + ZeroCopySend + 'static>(
     node: &Node<S>,
@@ -57,16 +158,17 @@ pub fn pubsub<S: Service, T: Debug + ZeroCopySend + 'static>(
     buffer: usize,
 ) -> Result<ps::PortFactory<S, T, ()>, String> {
     let n = name(prefix, service)?;
-    node.service_builder(&n)
-        .publish_subscribe::<T>()
-        .max_publishers(2)
-        .max_subscribers(MAX_SUBSCRIBERS)
-        .subscriber_max_buffer_size(buffer)
-        .history_size(0)
-        .enable_safe_overflow(true)
-        .max_nodes(MAX_NODES)
-        .open_or_create()
-        .map_err(|e| open_error(&n, e))
+    open_or_repair(node, &n, MessagingPattern::PublishSubscribe, || {
+        node.service_builder(&n)
+            .publish_subscribe::<T>()
+            .max_publishers(2)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .subscriber_max_buffer_size(buffer)
+            .history_size(0)
+            .enable_safe_overflow(true)
+            .max_nodes(MAX_NODES)
+            .open_or_create()
+    })
 }
 
 /// A request-response service with babble's QoS.
@@ -80,17 +182,18 @@ pub fn reqresp<
     service: &str,
 ) -> Result<rr::PortFactory<S, Req, (), Resp, ()>, String> {
     let n = name(prefix, service)?;
-    node.service_builder(&n)
-        .request_response::<Req, Resp>()
-        .max_servers(1)
-        .max_clients(MAX_CLIENTS)
-        .max_active_requests_per_client(MAX_ACTIVE_REQUESTS)
-        .max_response_buffer_size(2)
-        .enable_safe_overflow_for_requests(true)
-        .enable_safe_overflow_for_responses(true)
-        .max_nodes(MAX_NODES)
-        .open_or_create()
-        .map_err(|e| open_error(&n, e))
+    open_or_repair(node, &n, MessagingPattern::RequestResponse, || {
+        node.service_builder(&n)
+            .request_response::<Req, Resp>()
+            .max_servers(1)
+            .max_clients(MAX_CLIENTS)
+            .max_active_requests_per_client(MAX_ACTIVE_REQUESTS)
+            .max_response_buffer_size(2)
+            .enable_safe_overflow_for_requests(true)
+            .enable_safe_overflow_for_responses(true)
+            .max_nodes(MAX_NODES)
+            .open_or_create()
+    })
 }
 
 /// The event companion of a data service.
@@ -100,13 +203,14 @@ pub fn event<S: Service>(
     service: &str,
 ) -> Result<ev::PortFactory<S>, String> {
     let n = event_name(prefix, service)?;
-    node.service_builder(&n)
-        .event()
-        .max_notifiers(MAX_CLIENTS + 4)
-        .max_listeners(MAX_SUBSCRIBERS)
-        .max_nodes(MAX_NODES)
-        .open_or_create()
-        .map_err(|e| open_error(&n, e))
+    open_or_repair(node, &n, MessagingPattern::Event, || {
+        node.service_builder(&n)
+            .event()
+            .max_notifiers(MAX_CLIENTS + 4)
+            .max_listeners(MAX_SUBSCRIBERS)
+            .max_nodes(MAX_NODES)
+            .open_or_create()
+    })
 }
 
 /// A node of babble: iceoryx2's own signal handling off (the programs handle

@@ -1,0 +1,235 @@
+//! Services left half-created by a process killed while it created them.
+//!
+//! iceoryx2 0.10 creates a service in steps: the creator's service tag, the
+//! static config file (written with mode 0600 and fsynced, then made
+//! read-only: "finalized"), the service's resources, the dynamic config. A
+//! process killed between the first and the last step leaves a service that
+//! nobody can open or create again: every `open_or_create` waits for the
+//! creation to finish and fails with `HangsInCreation` (or, while the file is
+//! still 0600, does so at once). iceoryx2's dead-node cleanup removes the dead
+//! creator's tag but not an unfinalized static config (it reads as "no
+//! service"), so a daemon killed during start-up could otherwise never be
+//! restarted on the same prefix (seen in the kill -9 durability test).
+//!
+//! The repair is deliberately narrow: it touches only the one service being
+//! opened, and only when no node that may be alive holds a service tag for
+//! it: every process that creates or opens a service first creates its
+//! tag, so a service no live node has tagged is used by nobody.
+
+use iceoryx2::node::NodeView;
+use iceoryx2::prelude::*;
+use iceoryx2::service::service_hash::ServiceHash;
+use std::os::unix::fs::PermissionsExt;
+use std::path::PathBuf;
+
+/// What [`repair`] found and did.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Repair {
+    /// No static config for the service (nothing to repair: a retry
+    /// creates it).
+    Nothing,
+    /// An unfinalized static config nobody is creating was removed.
+    RemovedUnfinished(PathBuf),
+    /// A finalized service whose creator died before it was complete was
+    /// removed (static config, resources, dynamic config).
+    RemovedOrphan(PathBuf),
+    /// Live (or unknown-state) nodes hold a tag for the service: left alone.
+    InUse {
+        static_config: PathBuf,
+        nodes: Vec<u128>,
+    },
+}
+
+fn to_path(p: &impl core::fmt::Display) -> PathBuf {
+    PathBuf::from(p.to_string())
+}
+
+/// The file iceoryx2 keeps a service's static config in.
+pub fn static_config_path<S: Service>(
+    config: &Config,
+    name: &ServiceName,
+    pattern: MessagingPattern,
+) -> PathBuf {
+    let hash = ServiceHash::new::<S::ServiceNameHasher>(name, pattern);
+    let g = &config.global;
+    to_path(g.root_path())
+        .join(to_path(&g.service.directory))
+        .join(format!(
+            "{}{}{}",
+            g.prefix,
+            hash.as_str(),
+            g.service.static_config_storage_suffix
+        ))
+}
+
+/// Removes dead nodes' resources, then the service `name` if it is left
+/// half-created and no node that may be alive holds a tag for it.
+pub fn repair<S: Service>(
+    node: &Node<S>,
+    name: &ServiceName,
+    pattern: MessagingPattern,
+) -> Result<Repair, String> {
+    let _ = node.try_cleanup_dead_nodes();
+    let config = node.config();
+    let file = static_config_path::<S>(config, name, pattern);
+    let meta = match std::fs::metadata(&file) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Repair::Nothing),
+        Err(e) => return Err(format!("cannot inspect {}: {e}", file.display())),
+    };
+    let users = taggers::<S>(node, name, pattern)?;
+    if !users.is_empty() {
+        return Ok(Repair::InUse {
+            static_config: file,
+            nodes: users,
+        });
+    }
+    if meta.permissions().mode() & 0o200 != 0 {
+        // Still writable: the creator died before it finalized the file;
+        // nothing else of the service exists yet.
+        match std::fs::remove_file(&file) {
+            Ok(()) => Ok(Repair::RemovedUnfinished(file)),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Repair::Nothing),
+            Err(e) => Err(format!("cannot remove {}: {e}", file.display())),
+        }
+    } else {
+        // SAFETY: no node that may be alive has a tag for the service, so
+        // no process uses it (see the module doc).
+        match unsafe { node.force_remove_service(name, pattern) } {
+            Ok(_) => Ok(Repair::RemovedOrphan(file)),
+            Err(e) => Err(format!(
+                "cannot remove the half-created service '{}': {e:?}",
+                name.as_str()
+            )),
+        }
+    }
+}
+
+/// Nodes other than `node` that are alive, or whose state cannot be told
+/// (another user's, half-written), and hold a tag for the service.
+fn taggers<S: Service>(
+    node: &Node<S>,
+    name: &ServiceName,
+    pattern: MessagingPattern,
+) -> Result<Vec<u128>, String> {
+    let config = node.config();
+    let g = &config.global;
+    let hash = ServiceHash::new::<S::ServiceNameHasher>(name, pattern);
+    let tag = format!("{}{}{}", g.prefix, hash.as_str(), g.node.service_tag_suffix);
+    let nodes_dir = to_path(g.root_path()).join(to_path(&g.node.directory));
+    let own = node.id().value();
+    let mut ids = Vec::new();
+    Node::<S>::list(config, |state| {
+        let id = match &state {
+            NodeState::Alive(v) => v.id().value(),
+            NodeState::Inaccessible(id) | NodeState::Undefined(id) => id.value(),
+            // Dead nodes were cleaned up above; one that could not be is
+            // no user either.
+            NodeState::Dead(_) => return CallbackProgression::Continue,
+        };
+        if id != own && nodes_dir.join(id.to_string()).join(&tag).exists() {
+            ids.push(id);
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| format!("cannot list the IPC nodes: {e:?}"))?;
+    Ok(ids)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::protocol::services;
+
+    fn prefix(what: &str) -> String {
+        format!("babble-unit-repair-{what}-{}", std::process::id())
+    }
+
+    /// What a creator killed between writing and finalizing its static
+    /// config leaves: the file, still mode 0600.
+    fn unfinished_static_config(node: &Node<ipc::Service>, n: &ServiceName) -> PathBuf {
+        let f = static_config_path::<ipc::Service>(node.config(), n, MessagingPattern::Event);
+        std::fs::create_dir_all(f.parent().unwrap()).unwrap();
+        std::fs::write(&f, b"service_hash = \"half\"\n").unwrap();
+        std::fs::set_permissions(&f, std::fs::Permissions::from_mode(0o600)).unwrap();
+        f
+    }
+
+    #[test]
+    fn an_unfinished_service_of_a_dead_creator_is_removed_and_created_anew() {
+        let p = prefix("dead");
+        let node = services::node::<ipc::Service>("repair-test").unwrap();
+        let n = services::event_name(&p, "x").unwrap();
+        let f = unfinished_static_config(&node, &n);
+        // The bug this module repairs: iceoryx2 alone cannot open or create it.
+        let plain = node.service_builder(&n).event().open_or_create();
+        assert!(
+            plain
+                .as_ref()
+                .err()
+                .is_some_and(|e| format!("{e:?}").contains("HangsInCreation")),
+            "setup does not reproduce the half-created service: {:?}",
+            plain.err()
+        );
+        let ev = services::event(&node, &p, "x").expect("repaired and created");
+        let meta = std::fs::metadata(&f).expect("the new service's static config");
+        assert_eq!(
+            meta.permissions().mode() & 0o777,
+            0o400,
+            "finalized by the new creator"
+        );
+        drop(ev);
+        assert!(!f.exists(), "the new service is removed with its last user");
+    }
+
+    #[test]
+    fn a_service_that_a_live_node_holds_is_left_alone() {
+        let p = prefix("live");
+        let node = services::node::<ipc::Service>("repair-test").unwrap();
+        let other = services::node::<ipc::Service>("repair-other").unwrap();
+        let n = services::event_name(&p, "x").unwrap();
+        let f = unfinished_static_config(&node, &n);
+        // The other node's tag: as if it were creating the service now.
+        let g = &node.config().global;
+        let hash = ServiceHash::new::<<ipc::Service as Service>::ServiceNameHasher>(
+            &n,
+            MessagingPattern::Event,
+        );
+        let tag = to_path(g.root_path())
+            .join(to_path(&g.node.directory))
+            .join(other.id().value().to_string())
+            .join(format!(
+                "{}{}{}",
+                g.prefix,
+                hash.as_str(),
+                g.node.service_tag_suffix
+            ));
+        std::fs::write(&tag, b"").unwrap();
+        assert_eq!(
+            repair(&node, &n, MessagingPattern::Event).unwrap(),
+            Repair::InUse {
+                static_config: f.clone(),
+                nodes: vec![other.id().value()]
+            }
+        );
+        let e = services::event(&node, &p, "x").err().expect("refused");
+        assert!(
+            e.contains("may be alive hold it") && e.contains(&f.display().to_string()),
+            "{e}"
+        );
+        assert!(f.exists(), "a live node's service is not touched");
+        std::fs::remove_file(&tag).unwrap();
+        std::fs::remove_file(&f).unwrap();
+    }
+
+    #[test]
+    fn nothing_to_repair_when_no_static_config_exists() {
+        let p = prefix("none");
+        let node = services::node::<ipc::Service>("repair-test").unwrap();
+        let n = services::event_name(&p, "x").unwrap();
+        assert_eq!(
+            repair(&node, &n, MessagingPattern::Event).unwrap(),
+            Repair::Nothing
+        );
+    }
+}
