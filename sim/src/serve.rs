@@ -146,17 +146,26 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
         if let Some(d) = &demos {
             d.poll()?;
         }
+        let mut arrived = false;
         if opt.lockstep {
             // The daemon's next command usually follows within tens of
             // microseconds; poll briefly before blocking (lockstep only).
             let until = Instant::now() + Duration::from_micros(60);
-            while Instant::now() < until && !commands.has_samples().unwrap_or(true) {
-                std::hint::spin_loop();
+            while Instant::now() < until && !arrived {
+                arrived = commands.has_samples().unwrap_or(true);
+                if !arrived {
+                    std::hint::spin_loop();
+                }
             }
         }
-        match wake.timed_wait(|_| {}, Duration::from_millis(50)) {
-            Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
-            Err(e) => return Err(anyhow!("waiting for commands: {e:?}")),
+        // A command seen while polling is answered first; its wake-up
+        // event is drained after the answer (below), so neither the
+        // daemon's notify nor this read lies on the round trip.
+        if !arrived {
+            match wake.timed_wait(|_| {}, Duration::from_millis(50)) {
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                Err(e) => return Err(anyhow!("waiting for commands: {e:?}")),
+            }
         }
         while let Some(sample) = commands
             .receive()
@@ -213,6 +222,12 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
             last = Instant::now();
             publish(cmd.seq, &q)?;
             last_published = Instant::now();
+        }
+        if arrived {
+            match wake.try_wait(|_| {}) {
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                Err(e) => return Err(anyhow!("draining command wake-ups: {e:?}")),
+            }
         }
         // Real time: stream the held posture at 10 Hz while no commands come,
         // so a controller can see where the arm is before commanding it.

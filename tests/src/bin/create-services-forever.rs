@@ -10,6 +10,9 @@ use babble::protocol::services::{self, *};
 use iceoryx2::prelude::*;
 
 fn main() -> Result<(), String> {
+    // Dies with the test that spawned it, even if that test panics.
+    // SAFETY: prctl with integer arguments only.
+    unsafe { libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) };
     let prefix = std::env::args()
         .nth(1)
         .ok_or("usage: create-services-forever PREFIX")?;
