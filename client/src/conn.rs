@@ -13,6 +13,12 @@ use iceoryx2::prelude::*;
 use std::fmt::Debug;
 use std::time::{Duration, Instant};
 
+/// How long a request polls for its answer before it blocks on the answer
+/// event: most IK/FK answers come within this, and polling saves the
+/// futex wake-up of this process (the daemon's query thread still blocks;
+/// only the caller's own core spins, at most this long per request).
+pub const ANSWER_POLL: Duration = Duration::from_micros(30);
+
 type Rr<Req, Resp> = IoxClient<ipc::Service, Req, (), Resp, ()>;
 
 pub struct Conn {
@@ -25,6 +31,8 @@ pub struct Conn {
     status: Subscriber<ipc::Service, Status, ()>,
     query: Notifier<ipc::Service>,
     answers: Listener<ipc::Service>,
+    /// How long a request polls for its answer before blocking.
+    pub answer_poll: Duration,
 }
 
 fn io(prefix: &str, what: &str, e: impl Debug) -> Failure {
@@ -68,6 +76,7 @@ impl Conn {
                 .create()
                 .map_err(|e| io(prefix, ANSWER, e))?,
             _node: node,
+            answer_poll: ANSWER_POLL,
         };
         Ok(c)
     }
@@ -127,12 +136,17 @@ impl Conn {
             .map_err(|e| io(&self.prefix, "request", e))?;
         let _ = self.query.notify();
         let mut last_notify = Instant::now();
+        let poll_until = last_notify + self.answer_poll;
         loop {
             if let Some(r) = pending
                 .receive()
                 .map_err(|e| io(&self.prefix, "answer", e))?
             {
                 return Ok(*r);
+            }
+            if Instant::now() < poll_until {
+                std::hint::spin_loop();
+                continue;
             }
             if Instant::now() > deadline {
                 return Err(self.no_daemon());

@@ -154,6 +154,11 @@ enum BenchCmd {
     Ik {
         #[arg(long, default_value_t = 10_000)]
         n: usize,
+        /// How long each request polls for its answer before blocking on
+        /// the answer event (µs; 0: block at once). Default: what every
+        /// babblectl request does.
+        #[arg(long, default_value_t = conn::ANSWER_POLL.as_micros() as u64)]
+        poll_us: u64,
     },
 }
 
@@ -333,7 +338,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             ));
         }
     }
-    let c = Conn::open(&cli.prefix)?;
+    let mut c = Conn::open(&cli.prefix)?;
     let st = c.status(Duration::from_millis(2500))?;
     match cli.cmd {
         Cmd::Status { watch } => {
@@ -546,11 +551,15 @@ fn run(cli: Cli) -> Result<(), Failure> {
             );
         }
         Cmd::Bench {
-            cmd: BenchCmd::Ik { n },
+            cmd: BenchCmd::Ik { n, poll_us },
         } => {
             if n == 0 {
                 return Err(Failure::Usage("--n must be >= 1".into()));
             }
+            if poll_us > 10_000 {
+                return Err(Failure::Usage("--poll-us must be <= 10000".into()));
+            }
+            c.answer_poll = Duration::from_micros(poll_us);
             let goals = c.paged(op::LIST_GOALS, st.dim as usize)?;
             let mut lat = Vec::with_capacity(n);
             let start = Instant::now();
@@ -581,8 +590,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
             );
             print(
                 j,
-                &json!({"n": n, "p50_us": p50, "p99_us": p99, "max_us": max, "queries_per_s": n as f64 / wall, "prototypes": st.prototypes}),
-                &format!("{n} IK round trips ({} prototypes): p50 {p50:.1} µs, p99 {p99:.1} µs, max {max:.1} µs, {:.0} queries/s", st.prototypes, n as f64 / wall),
+                &json!({"n": n, "poll_us": poll_us, "p50_us": p50, "p99_us": p99, "max_us": max, "queries_per_s": n as f64 / wall, "prototypes": st.prototypes}),
+                &format!("{n} IK round trips ({} prototypes, poll {poll_us} µs): p50 {p50:.1} µs, p99 {p99:.1} µs, max {max:.1} µs, {:.0} queries/s", st.prototypes, n as f64 / wall),
             );
         }
         Cmd::Completions { .. } => unreachable!("handled above"),

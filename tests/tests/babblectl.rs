@@ -222,9 +222,15 @@ fn every_verb_against_a_running_daemon() {
     // Bench: real round trips, figures reported.
     let b = json(&prefix, &["bench", "ik", "--n", "500"]);
     assert_eq!(b["n"], 500);
+    assert_eq!(b["poll_us"], 30, "the default answer poll");
     assert!(
         b["p50_us"].as_f64().unwrap() > 0.0
             && b["p99_us"].as_f64().unwrap() >= b["p50_us"].as_f64().unwrap()
+    );
+    let b = json(&prefix, &["bench", "ik", "--n", "200", "--poll-us", "0"]);
+    assert_eq!(
+        (b["n"].as_u64(), b["poll_us"].as_u64()),
+        (Some(200), Some(0))
     );
 
     // Usage errors never reach the daemon: exit 2.
@@ -234,6 +240,7 @@ fn every_verb_against_a_running_daemon() {
         vec!["ik", "0.1"],
         vec!["fk", "0", "0"],
         vec!["plot", "--out", "x.jpg"],
+        vec!["bench", "ik", "--poll-us", "20000"],
         vec!["frobnicate"],
     ] {
         let o = ctl(&prefix, &args);
