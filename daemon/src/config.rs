@@ -40,6 +40,7 @@ pub struct FileConfig {
     pub mode: Option<Mode>,
     pub rate_hz: Option<f64>,
     pub rt_priority: Option<i32>,
+    pub loop_spin_us: Option<u64>,
     pub mlockall: Option<bool>,
     pub settle_tol_rad: Option<f64>,
     pub dwell_s: Option<f64>,
@@ -83,6 +84,7 @@ pub struct CliSettings {
     pub lockstep: bool,
     pub rate_hz: Option<f64>,
     pub rt_priority: Option<i32>,
+    pub loop_spin_us: Option<u64>,
     pub mlockall: bool,
     pub settle_tol: Option<f64>,
     pub dwell_s: Option<f64>,
@@ -103,6 +105,9 @@ pub struct Settings {
     pub lockstep: bool,
     pub rate_hz: f64,
     pub rt_priority: Option<i32>,
+    /// The loop wakes this long before each deadline and polls the clock
+    /// for the rest (µs; 0: it sleeps to the deadline).
+    pub loop_spin_us: u64,
     pub mlockall: bool,
     /// Settled when every joint is within this of its target (rad).
     pub settle_tol: f64,
@@ -153,6 +158,7 @@ impl Settings {
             lockstep,
             rate_hz: cli.rate_hz.or(file.rate_hz).unwrap_or(DEFAULT_RATE_HZ),
             rt_priority: cli.rt_priority.or(file.rt_priority),
+            loop_spin_us: cli.loop_spin_us.or(file.loop_spin_us).unwrap_or(0),
             mlockall: cli.mlockall || file.mlockall.unwrap_or(false),
             settle_tol: cli
                 .settle_tol
@@ -226,6 +232,14 @@ impl Settings {
                 self.log_fsync_ms
             );
         }
+        if !self.lockstep && self.loop_spin_us as f64 >= 0.5e6 / self.rate_hz {
+            bail!(
+                "loop_spin_us {}: must be less than half the loop period ({:.0} µs at {} Hz)",
+                self.loop_spin_us,
+                1e6 / self.rate_hz,
+                self.rate_hz
+            );
+        }
         if self.max_epochs == Some(0) {
             bail!("max_epochs 0: omit it to run until stopped");
         }
@@ -283,6 +297,7 @@ mod tests {
             "max_epochs = 0",
             "log_fsync_every = 0",
             "log_fsync_ms = 20000",
+            "loop_spin_us = 5000",
             "prefix = \"\"",
             "prefix = \"a/b\"",
         ] {

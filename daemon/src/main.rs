@@ -77,6 +77,11 @@ struct Args {
     /// Real-time mode: run the control loop with SCHED_FIFO at this priority (1-99).
     #[arg(long)]
     rt_priority: Option<i32>,
+    /// Real-time mode: wake this many µs before each loop deadline and poll
+    /// the clock for the rest (costs that much CPU per period; for machines
+    /// whose wake-up from idle is slow) [default: 0].
+    #[arg(long)]
+    loop_spin_us: Option<u64>,
     /// Real-time mode: lock all memory (mlockall).
     #[arg(long)]
     mlockall: bool,
@@ -127,6 +132,7 @@ impl Args {
             lockstep: self.lockstep,
             rate_hz: self.rate_hz,
             rt_priority: self.rt_priority,
+            loop_spin_us: self.loop_spin_us,
             mlockall: self.mlockall,
             settle_tol: self.settle_tol,
             dwell_s: self.dwell_s,
@@ -548,6 +554,7 @@ fn run(
         let cfg = RtConfig {
             rate_hz: args.rate_hz,
             rt_priority: args.rt_priority,
+            spin: Duration::from_micros(args.loop_spin_us),
             mlockall: args.mlockall,
             max_velocity: sc.max_velocity.clone(),
             settle_tol: args.settle_tol,

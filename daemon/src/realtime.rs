@@ -36,6 +36,8 @@ pub struct RtConfig {
     pub rate_hz: f64,
     /// SCHED_FIFO priority for the loop thread (None: normal scheduling).
     pub rt_priority: Option<i32>,
+    /// Wake this long before each deadline and poll the clock for the rest.
+    pub spin: Duration,
     pub mlockall: bool,
     /// Joint velocity limits (rad/s) for trajectories.
     pub max_velocity: Vec<f64>,
@@ -223,9 +225,14 @@ pub fn control_loop(
     let mut allocs_at_warmup = 0u64;
     let mut ticks = 0u64;
     let stall_at = cfg.stall_after.map(|d| prev + d.as_nanos() as u64);
+    let spin_ns = cfg.spin.as_nanos() as u64;
     while !sh.stop.load(Ordering::Relaxed) {
-        sleep_until(next);
-        let now = now_ns();
+        sleep_until(next.saturating_sub(spin_ns));
+        let mut now = now_ns();
+        while now < next && spin_ns > 0 {
+            std::hint::spin_loop();
+            now = now_ns();
+        }
         if stall_at.is_some_and(|t| now >= t) {
             stall(&sh.stop);
             break;

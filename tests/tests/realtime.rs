@@ -23,6 +23,10 @@ fn realtime_loop_learns_and_allocates_nothing() {
                 &prefix,
                 "--rate-hz",
                 "200",
+                // Wake 200 µs early and poll the clock to each deadline
+                // (the loop must still learn and allocate nothing).
+                "--loop-spin-us",
+                "200",
                 "--sim",
                 "--state-dir",
             ])
