@@ -3,7 +3,8 @@
 # (real time), planar10, for DURATION seconds per configuration (default 60):
 #   1 kHz normal scheduling | 1 kHz SCHED_FIFO 80 | the same waking 300 us
 #   early and polling the clock to the deadline | 1 kHz SCHED_FIFO 80 + 4 IK-flood
-#   processes | 100 Hz + 4 IK floods | 100 Hz SCHED_FIFO + 4 IK floods;
+#   processes, without and with the 300 us spin | 100 Hz + 4 IK floods |
+#   100 Hz SCHED_FIFO + 4 IK floods;
 #   first, the machine's floor: a bare 1 kHz SCHED_FIFO loop (cyclictest).
 # Reports period p50/p99/max, lateness p99/max, overruns, allocations in the
 # loop, and the floods' IK round trips. SCHED_FIFO needs root or CAP_SYS_NICE
@@ -60,6 +61,7 @@ print(f"cyclictest-baseline      rt=True  ticks={tot:>6} (bare loop, 1 us bucket
   run 1khz-fifo 1000 0 --rt-priority 80
   run 1khz-fifo-spin300 1000 0 --rt-priority 80 --loop-spin-us 300
   run 1khz-fifo-4floods 1000 4 --rt-priority 80
+  run 1khz-fifo-spin300-4floods 1000 4 --rt-priority 80 --loop-spin-us 300
   run 100hz-4floods 100 4
   run 100hz-fifo-4floods 100 4 --rt-priority 80
 } | tee bench/results/loop.txt
