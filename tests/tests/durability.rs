@@ -177,30 +177,6 @@ fn static_configs(prefix: &str) -> Vec<(PathBuf, u32)> {
     found
 }
 
-/// A helper (tests/src/bin) that creates and removes babbled's services on
-/// `prefix` in a loop, killed -9 at random moments until a kill has left one
-/// half-created (at most 200 tries); the kill moment in µs after the spawn.
-fn leave_a_service_half_created(prefix: &str) -> u64 {
-    let mut rng = Lcg(0xc0ff_ee26);
-    for _ in 0..200 {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_create-services-forever"))
-            .arg(prefix)
-            .spawn()
-            .unwrap();
-        let us = rng.next_ms(20_000, 400_000);
-        std::thread::sleep(Duration::from_micros(us));
-        child.kill().unwrap();
-        child.wait().unwrap();
-        if static_configs(prefix)
-            .iter()
-            .any(|(_, mode)| *mode & 0o200 != 0)
-        {
-            return us;
-        }
-    }
-    panic!("200 kills of the helper left no service of '{prefix}' half-created");
-}
-
 /// When, after its spawn, babbled creates its IPC services: watched on one
 /// uninterrupted start (the sim's services exist already).
 fn service_creation_window(prefix: &str, dir: &TempDir) -> (Duration, Duration) {
@@ -232,13 +208,12 @@ fn service_creation_window(prefix: &str, dir: &TempDir) -> (Duration, Duration) 
 /// A kill -9 while a process creates an IPC service can leave the service
 /// half-created (its static config created but not finalized); iceoryx2
 /// alone then refuses every later open or create of it with
-/// HangsInCreation, so babbled could not start again on that prefix.
-/// (1) A service of babbled's made half-created by killing a helper that
-/// creates them in a loop: babbled must repair it (log line) and run to its
-/// end. (2) 20 kills of babbled itself at random moments of the start-up
-/// window where it creates its services (measured on one start), then a
-/// start that must run to its end. Nothing of the prefix may be left once
-/// daemon and sim have stopped.
+/// HangsInCreation, so babbled could not start again on that prefix (the
+/// repair itself is unit-tested in shared/src/protocol/repair.rs on a
+/// deterministic half-created service). 20 kills of babbled at random
+/// moments of the start-up window where it creates its services (measured
+/// on one start), then a start that must run to its end; nothing of the
+/// prefix may be left once daemon and sim have stopped.
 #[test]
 fn kill_9_during_service_creation_never_blocks_the_next_start() {
     let _one = one_at_a_time();
@@ -247,23 +222,6 @@ fn kill_9_during_service_creation_never_blocks_the_next_start() {
     let sim_log = dir.path().join("sim.log");
     let s = sim(SCENARIO, &prefix, &sim_log);
     let state = dir.path().join("state");
-
-    let at = leave_a_service_half_created(&prefix);
-    let unfinished: Vec<_> = static_configs(&prefix)
-        .into_iter()
-        .filter(|(_, mode)| mode & 0o200 != 0)
-        .collect();
-    let log = dir.path().join("repair.log");
-    let status = run_to_end(SCENARIO, &prefix, &state, 3, &log);
-    let text = std::fs::read_to_string(&log).unwrap();
-    assert!(
-        status.success(),
-        "babbled did not start after the helper's kill at {at} µs left {unfinished:?}:\n{text}"
-    );
-    assert!(
-        text.contains("half-created"),
-        "no repair logged for {unfinished:?}:\n{text}"
-    );
 
     let (from, to) = service_creation_window(&prefix, &dir);
     let mut rng = Lcg(0x57a7_2026);
