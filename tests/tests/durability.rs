@@ -250,18 +250,34 @@ fn kill_9_during_service_creation_never_blocks_the_next_start() {
 /// Returns the killed runs' logs, concatenated.
 fn kill_9_at_20_random_moments(sc: &str, epochs: u64, tag: &str) -> String {
     let dir = TempDir::new(tag);
-    let (want, ref_samples, took) = reference(sc, &dir, epochs);
     // The kill moments: uniform in [LO, hi] ms after the start, hi such
     // that the 20 runs together last at most 40 % of the uninterrupted
     // run, so no run can reach the end before its kill (the margin covers
-    // load changes between the reference and the killed runs).
+    // load changes between the reference and the killed runs). On a
+    // machine fast enough to make the run too short for that, the epochs
+    // are doubled (up to 3 times) and the reference is run again.
     const LO: u64 = 100;
-    let budget_ms = took.as_millis() as u64 * 2 / 5;
-    let hi = (2 * budget_ms / 20).saturating_sub(LO).min(450);
-    assert!(
-        hi >= LO + 40,
-        "the uninterrupted run took only {took:?}: raise the epochs"
-    );
+    let kill_range = |took: Duration| {
+        let budget_ms = took.as_millis() as u64 * 2 / 5;
+        (2 * budget_ms / 20).saturating_sub(LO).min(450)
+    };
+    let mut epochs = epochs;
+    let mut attempt = 0;
+    let (want, ref_samples, took, hi) = loop {
+        let ref_dir = TempDir::new(&format!("{tag}-ref{attempt}"));
+        let (want, ref_samples, took) = reference(sc, &ref_dir, epochs);
+        let hi = kill_range(took);
+        if hi >= LO + 40 {
+            break (want, ref_samples, took, hi);
+        }
+        attempt += 1;
+        assert!(
+            attempt <= 3,
+            "the uninterrupted run of {epochs} epochs took only {took:?}: raise the epochs"
+        );
+        eprintln!("the uninterrupted run of {epochs} epochs took only {took:?}: doubling them");
+        epochs *= 2;
+    };
 
     let prefix = unique_prefix("dur-kill");
     let sim_log = dir.path().join("sim.log");
