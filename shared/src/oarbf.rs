@@ -32,7 +32,13 @@ pub enum OarbfError {
 pub struct QueryParams {
     /// E_th: stop when the driven half is reproduced within this distance
     /// (metres for IK, radians for FK), or when the fed-back half moves by
-    /// less than `fixed_point_tol` (normalised units) between iterations.
+    /// less than `fixed_point_tol` (normalised units, [−1, 1] over a
+    /// joint's range) between iterations. Most IK queries end at the fixed
+    /// point (the net's own x̂ of a learned posture rarely reproduces x*
+    /// within 1 mm); the loop contracts about 10× per iteration there, so
+    /// 10⁻⁴ leaves the answer ~10⁻⁵ of a range from the exact fixed point:
+    /// planar10-oarbf IK RMSE 4.346 mm against 4.348 mm at 10⁻⁶, with 5.5
+    /// instead of 7.6 iterations (`sim/examples/oarbf_query.rs`).
     pub e_th: f64,
     pub fixed_point_tol: f64,
     pub max_iterations: usize,
@@ -42,7 +48,7 @@ impl Default for QueryParams {
     fn default() -> Self {
         QueryParams {
             e_th: 1e-3,
-            fixed_point_tol: 1e-6,
+            fixed_point_tol: 1e-4,
             max_iterations: 200,
         }
     }
@@ -60,37 +66,56 @@ pub struct QueryOutcome {
 /// Activations below e^−CUTOFF of the largest are exactly zero.
 const CUTOFF: f64 = 30.0;
 
+/// Units per block in the loops over the units (one AVX-512 or two AVX2
+/// vectors of f64).
+const LANES: usize = 8;
+
 static PORTABLE_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 /// For benchmarks: `true` makes every net use the portable (SSE2) code
-/// even where AVX2 is available, to measure the two side by side.
+/// even where AVX2 or AVX-512 is available, to measure them side by side.
 pub fn set_portable_only(on: bool) {
     PORTABLE_ONLY.store(on, std::sync::atomic::Ordering::Relaxed);
 }
 
-#[cfg(target_arch = "x86_64")]
-#[inline]
-fn use_avx2() -> bool {
-    !PORTABLE_ONLY.load(std::sync::atomic::Ordering::Relaxed)
-        && std::is_x86_feature_detected!("avx2")
+/// The instruction sets the loops over the units are compiled for; the
+/// same operations in the same order in each, so bit-identical results.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Isa {
+    Portable,
+    Avx2,
+    Avx512,
 }
 
-/// Σ aᵢbᵢ with four partial sums (vectorisable).
-#[inline(always)]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0f64; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for l in 0..4 {
-            acc[l] += x[l] * y[l];
+#[inline]
+fn isa() -> Isa {
+    #[cfg(target_arch = "x86_64")]
+    {
+        static BEST: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
+        if PORTABLE_ONLY.load(std::sync::atomic::Ordering::Relaxed) {
+            return Isa::Portable;
         }
+        *BEST.get_or_init(|| {
+            if std::is_x86_feature_detected!("avx512f") {
+                Isa::Avx512
+            } else if std::is_x86_feature_detected!("avx2") {
+                Isa::Avx2
+            } else {
+                Isa::Portable
+            }
+        })
     }
-    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    for (x, y) in ra.iter().zip(rb) {
-        s += x * y;
+    #[cfg(not(target_arch = "x86_64"))]
+    Isa::Portable
+}
+
+/// Which code the loops over the units run (for benchmark reports).
+pub fn isa_name() -> &'static str {
+    match isa() {
+        Isa::Portable => "portable (SSE2)",
+        Isa::Avx2 => "AVX2",
+        Isa::Avx512 => "AVX-512",
     }
-    s
 }
 
 /// e^r for −708 < r ≤ 0 with a relative error below 10⁻¹⁵ (tested against
@@ -297,42 +322,133 @@ impl Oarbf {
     /// Units below e⁻³⁰ of the largest get hᵢ = 0 exactly (relative error
     /// ≤ H·e⁻³⁰ ≈ 10⁻¹¹ at 300 units) and are skipped by the output and the
     /// gradient step.
-    fn activations(&self, z: &[f64], h: &mut Vec<f64>) {
-        #[cfg(target_arch = "x86_64")]
-        if use_avx2() {
-            // SAFETY: the CPU has AVX2 (checked by use_avx2).
-            return unsafe { self.activations_avx2(z, h) };
+    ///
+    /// `pre`, if not empty, holds every unit's partial sum over the first
+    /// `start` coordinates (from [`Self::prefix_sums`]; an IK query's
+    /// driven x half stays the same in every iteration): the sums go on
+    /// from there, in the same order, so the result is the same bits.
+    fn activations(&self, z: &[f64], h: &mut Vec<f64>, start: usize, pre: &[f64]) {
+        match isa() {
+            // SAFETY: the CPU has these features (checked by isa()).
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { self.activations_avx512(z, h, start, pre) },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { self.activations_avx2(z, h, start, pre) },
+            _ => self.activations_body(z, h, start, pre),
         }
-        self.activations_body(z, h)
     }
 
-    /// The same code compiled for AVX2 (4 lanes instead of SSE2's 2): the
-    /// same operations in the same order, so bit-identical results.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn activations_avx2(&self, z: &[f64], h: &mut Vec<f64>) {
-        self.activations_body(z, h)
+    unsafe fn activations_avx2(&self, z: &[f64], h: &mut Vec<f64>, start: usize, pre: &[f64]) {
+        self.activations_body(z, h, start, pre)
     }
 
-    #[inline(always)]
-    fn activations_body(&self, z: &[f64], h: &mut Vec<f64>) {
-        h.clear();
-        h.resize(self.units(), 0.0);
-        for (k, row) in self.centres.iter().enumerate() {
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx512f")]
+    unsafe fn activations_avx512(&self, z: &[f64], h: &mut Vec<f64>, start: usize, pre: &[f64]) {
+        self.activations_body(z, h, start, pre)
+    }
+
+    /// Every unit's partial sum −Σ_{k<upto} β_k (c_k − z_k)² of the
+    /// exponent, in the order [`Self::activations`] adds them.
+    fn prefix_sums(&self, z: &[f64], upto: usize, pre: &mut Vec<f64>) {
+        pre.clear();
+        pre.resize(self.units(), 0.0);
+        for k in 0..upto {
             let w = if k < self.n { self.beta_x } else { self.beta_q };
             let zk = z[k];
-            for (s, c) in h.iter_mut().zip(row) {
+            for (s, c) in pre.iter_mut().zip(&self.centres[k]) {
                 let t = c - zk;
                 *s -= w * t * t;
             }
         }
-        let best = h.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
-        for v in h.iter_mut() {
+    }
+
+    /// One straight pass over the units per coordinate (the exponents),
+    /// then the exponentials with the largest exponent and the sum each
+    /// kept in `LANES` partial results: no loop carries a dependency
+    /// through every unit, so none waits on an addition's latency per unit.
+    #[inline(always)]
+    fn activations_body(&self, z: &[f64], h: &mut Vec<f64>, start: usize, pre: &[f64]) {
+        let units = self.units();
+        h.clear();
+        let start = if pre.is_empty() {
+            h.resize(units, 0.0);
+            0
+        } else {
+            debug_assert_eq!(pre.len(), units);
+            h.extend_from_slice(pre);
+            start
+        };
+        let d = self.n + self.m;
+        let beta = |k: usize| if k < self.n { self.beta_x } else { self.beta_q };
+        // Four or two coordinates per pass (fewer loads and stores of h),
+        // each unit's sum still taken in coordinate order.
+        let mut k = start;
+        while k + 3 < d {
+            let (w0, w1, w2, w3) = (beta(k), beta(k + 1), beta(k + 2), beta(k + 3));
+            let (z0, z1, z2, z3) = (z[k], z[k + 1], z[k + 2], z[k + 3]);
+            let c = &self.centres;
+            for ((((s, c0), c1), c2), c3) in h
+                .iter_mut()
+                .zip(&c[k])
+                .zip(&c[k + 1])
+                .zip(&c[k + 2])
+                .zip(&c[k + 3])
+            {
+                let (t0, t1, t2, t3) = (c0 - z0, c1 - z1, c2 - z2, c3 - z3);
+                *s = (((*s - w0 * t0 * t0) - w1 * t1 * t1) - w2 * t2 * t2) - w3 * t3 * t3;
+            }
+            k += 4;
+        }
+        while k + 1 < d {
+            let (w0, w1, z0, z1) = (beta(k), beta(k + 1), z[k], z[k + 1]);
+            for ((s, c0), c1) in h.iter_mut().zip(&self.centres[k]).zip(&self.centres[k + 1]) {
+                let t0 = c0 - z0;
+                let t1 = c1 - z1;
+                *s = (*s - w0 * t0 * t0) - w1 * t1 * t1;
+            }
+            k += 2;
+        }
+        if k < d {
+            let (w0, z0) = (beta(k), z[k]);
+            for (s, c0) in h.iter_mut().zip(&self.centres[k]) {
+                let t0 = c0 - z0;
+                *s -= w0 * t0 * t0;
+            }
+        }
+        let mut best = [f64::NEG_INFINITY; LANES];
+        let blocks = h.chunks_exact(LANES);
+        for v in blocks.remainder() {
+            best[0] = if *v > best[0] { *v } else { best[0] };
+        }
+        for b in blocks {
+            for l in 0..LANES {
+                best[l] = if b[l] > best[l] { b[l] } else { best[l] };
+            }
+        }
+        let best = best
+            .iter()
+            .fold(f64::NEG_INFINITY, |a, &b| if b > a { b } else { a });
+        let mut sum = [0.0f64; LANES];
+        let mut blocks = h.chunks_exact_mut(LANES);
+        for b in &mut blocks {
+            for l in 0..LANES {
+                let r = b[l] - best;
+                let e = exp_nonpositive(r.max(-CUTOFF - 1.0));
+                b[l] = if r < -CUTOFF { 0.0 } else { e };
+                sum[l] += b[l];
+            }
+        }
+        let mut total = sum.iter().sum::<f64>();
+        for v in blocks.into_remainder() {
             let r = *v - best;
             let e = exp_nonpositive(r.max(-CUTOFF - 1.0));
             *v = if r < -CUTOFF { 0.0 } else { e };
+            total += *v;
         }
-        let inv = 1.0 / h.iter().sum::<f64>();
+        let inv = 1.0 / total;
         for v in h.iter_mut() {
             *v *= inv;
         }
@@ -340,12 +456,14 @@ impl Oarbf {
 
     /// Eq. 5.3: ẑ = W h.
     fn output(&self, h: &[f64], zhat: &mut [f64]) {
-        #[cfg(target_arch = "x86_64")]
-        if use_avx2() {
-            // SAFETY: the CPU has AVX2 (checked by use_avx2).
-            return unsafe { self.output_avx2(h, zhat) };
+        match isa() {
+            // SAFETY: the CPU has these features (checked by isa()).
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { self.output_avx512(h, zhat) },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { self.output_avx2(h, zhat) },
+            _ => self.output_body(h, zhat),
         }
-        self.output_body(h, zhat)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -354,10 +472,31 @@ impl Oarbf {
         self.output_body(h, zhat)
     }
 
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx512f")]
+    unsafe fn output_avx512(&self, h: &[f64], zhat: &mut [f64]) {
+        self.output_body(h, zhat)
+    }
+
+    /// Each row as `LANES` partial sums over blocks of units (the rows'
+    /// chains are independent, so they overlap in the CPU).
     #[inline(always)]
     fn output_body(&self, h: &[f64], zhat: &mut [f64]) {
+        const W: usize = 2 * LANES;
+        let units = h.len();
+        let full = units / W * W;
         for (zk, row) in zhat.iter_mut().zip(&self.out) {
-            *zk = dot(row, h);
+            let mut acc = [0.0f64; W];
+            for (hb, wb) in h[..full].chunks_exact(W).zip(row[..full].chunks_exact(W)) {
+                for l in 0..W {
+                    acc[l] += wb[l] * hb[l];
+                }
+            }
+            let mut s = acc.iter().sum::<f64>();
+            for j in full..units {
+                s += row[j] * h[j];
+            }
+            *zk = s;
         }
     }
 
@@ -407,7 +546,7 @@ impl Oarbf {
 
     /// Eq. 5.1 activations for a normalised z (for the offline baseline).
     pub fn activations_of(&self, z: &[f64], h: &mut Vec<f64>) {
-        self.activations(z, h)
+        self.activations(z, h, 0, &[])
     }
 
     /// Replaces all units: normalised centres and output columns, `n + m`
@@ -487,7 +626,7 @@ impl Oarbf {
         z.resize(d, 0.0);
         zhat.resize(d, 0.0);
         self.normalise(x, q, &mut z);
-        self.activations(&z, &mut h);
+        self.activations(&z, &mut h, 0, &[]);
         self.output(&h, &mut zhat);
         let g = self.eta * w;
         for (k, row) in self.out.iter_mut().enumerate() {
@@ -509,6 +648,9 @@ pub struct Query {
     h: Vec<f64>,
     z: Vec<f64>,
     zhat: Vec<f64>,
+    /// IK: every unit's partial exponent over the driven x half, which no
+    /// iteration changes (computed once per query).
+    pre: Vec<f64>,
     /// Tracked IK: the moving target and the previous answer.
     target: Vec<f64>,
     prev: Vec<f64>,
@@ -520,6 +662,7 @@ impl Query {
         Query {
             params,
             h: Vec::with_capacity(capacity),
+            pre: Vec::with_capacity(capacity),
             z: vec![0.0; dim],
             zhat: vec![0.0; dim],
             target: vec![0.0; dim],
@@ -648,8 +791,15 @@ impl Query {
             converged: false,
             residual: f64::INFINITY,
         };
+        let start = if inverse {
+            net.prefix_sums(&self.z, n, &mut self.pre);
+            n
+        } else {
+            self.pre.clear();
+            0
+        };
         for it in 1..=self.params.max_iterations {
-            net.activations(&self.z, &mut self.h);
+            net.activations(&self.z, &mut self.h, start, &self.pre);
             net.output(&self.h, &mut self.zhat);
             // Residual of the driven half, in metres or radians.
             let mut r2 = 0.0;
@@ -736,10 +886,10 @@ mod tests {
         let mut n = Oarbf::new(&[[-1.0, 1.0]], &[[-1.0, 1.0]], &[0.0], &[0.0], 2.0, 0.1).unwrap();
         n.add_unit(&[1.0], &[0.0]).unwrap();
         let mut h = Vec::new();
-        n.activations(&[0.5, 0.0], &mut h);
+        n.activations(&[0.5, 0.0], &mut h, 0, &[]);
         assert!((h[0] - 0.5).abs() < 1e-15 && (h[1] - 0.5).abs() < 1e-15);
         // z = (0, 0.5): a₀ = exp(−βq·0.25), a₁ = exp(−βx·1 − βq·0.25) → h₀ = 1/(1+e⁻²).
-        n.activations(&[0.0, 0.5], &mut h);
+        n.activations(&[0.0, 0.5], &mut h, 0, &[]);
         assert!((h[0] - 1.0 / (1.0 + (-2.0f64).exp())).abs() < 1e-15);
         assert!((h.iter().sum::<f64>() - 1.0).abs() < 1e-15);
     }
@@ -762,8 +912,9 @@ mod tests {
         assert!(n.nearest_position(&[0.0, 0.0], &mut x).is_err());
     }
 
-    /// The AVX2 path and the portable path compute the same bits (the
-    /// claim that lets the dispatch be invisible): a net of 37 units (so
+    /// The dispatched path (AVX-512 or AVX2) and the portable path compute
+    /// the same bits (the claim that lets the dispatch be invisible): a net
+    /// of 37 units (so
     /// the vector loops' remainders run too), IK and FK queries and a
     /// training step, compared bit for bit.
     #[test]
@@ -811,6 +962,40 @@ mod tests {
         assert_eq!(a.0, b.0);
         assert_eq!(a.1, b.1);
         assert!(a.2 == b.2, "training differs");
+    }
+
+    /// An IK query computes the driven x half's part of every exponent
+    /// once and goes on from it in each iteration: the activations are
+    /// the same bits as computed from scratch (37 units: the blocks'
+    /// remainders run too), on the dispatched and the portable code.
+    #[test]
+    fn activations_from_the_prefix_are_the_same_bits() {
+        let mut net = Oarbf::new(
+            &[[-1.0, 1.0]; 2],
+            &[[-2.0, 2.0]; 5],
+            &[0.1, 0.2],
+            &[0.0; 5],
+            9.0,
+            0.3,
+        )
+        .unwrap();
+        let mut rng = crate::rng::Rng::seed(11);
+        let mut u = |s: f64| s * (2.0 * rng.uniform() - 1.0);
+        for _ in 0..36 {
+            let x = [u(1.0), u(1.0)];
+            let q = [u(2.0), u(2.0), u(2.0), u(2.0), u(2.0)];
+            net.add_unit(&x, &q).unwrap();
+            net.train(&x, &q, 0.7).unwrap();
+        }
+        let z = net.normalised(&[0.3, -0.2], &[0.5, -1.0, 0.2, 1.5, -0.7]);
+        let (mut full, mut part, mut pre) = (Vec::new(), Vec::new(), Vec::new());
+        net.activations(&z, &mut full, 0, &[]);
+        net.prefix_sums(&z, 2, &mut pre);
+        net.activations(&z, &mut part, 2, &pre);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&full), bits(&part));
+        assert!((full.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        assert!(full.iter().filter(|&&h| h > 1e-6).count() > 3, "{full:?}");
     }
 
     #[test]

@@ -51,6 +51,7 @@ struct OarbfSection {
     beta_x: f64,
     beta_q: Option<f64>,
     e_th: Option<f64>,
+    fixed_point_tol: Option<f64>,
     max_iterations: Option<usize>,
 }
 
@@ -404,6 +405,9 @@ impl Scenario {
             if let Some(e) = o.e_th {
                 query.e_th = e;
             }
+            if let Some(t) = o.fixed_point_tol {
+                query.fixed_point_tol = t;
+            }
             if let Some(i) = o.max_iterations {
                 query.max_iterations = i;
             }
@@ -424,6 +428,12 @@ impl Scenario {
                 problems.push(format!(
                     "oarbf.e_th = {}: must be a finite number > 0 metres",
                     query.e_th
+                ));
+            }
+            if !(query.fixed_point_tol > 0.0 && query.fixed_point_tol.is_finite()) {
+                problems.push(format!(
+                    "oarbf.fixed_point_tol = {}: must be a finite number > 0 (normalised units)",
+                    query.fixed_point_tol
                 ));
             }
             if query.max_iterations == 0 {
@@ -663,6 +673,19 @@ eta = 0.2
         )
         .unwrap();
         assert_eq!(ok.oarbf.unwrap().beta_q, Some(2.5));
+        let e = problems(&format!(
+            "{GOOD}\n[oarbf]\nbeta_x = 5.0\nfixed_point_tol = 0.0\n"
+        ));
+        assert!(
+            e.contains("oarbf.fixed_point_tol = 0: must be a finite number > 0"),
+            "{e}"
+        );
+        let ok = Scenario::parse(
+            &format!("{GOOD}\n[oarbf]\nbeta_x = 5.0\nfixed_point_tol = 1e-6\n"),
+            "t",
+        )
+        .unwrap();
+        assert_eq!(ok.oarbf.unwrap().query.fixed_point_tol, 1e-6);
         let e = problems(&GOOD.replace("eta = 0.2", "window = 3\nsignal = \"best\""));
         assert!(
             e.contains("learning.window = 3") && e.contains("learning.signal = \"best\""),
