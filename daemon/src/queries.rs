@@ -311,11 +311,10 @@ fn ik(model: &Model, v: Valid, s: &mut Scratches) -> KinematicsAnswer {
                         Ok(())
                     }
                     // The net's own FK of the given posture.
-                    None => net.nearest_position(start, &mut s.x[..n]).and_then(|_| {
-                        s.net
-                            .fk(net, start, &s.x[..n], &mut s.x_from[..n], &mut s.q[..m])
-                            .map(|_| ())
-                    }),
+                    None => s
+                        .net
+                        .fk_search(net, start, &mut s.x_from[..n], &mut s.q[..m])
+                        .map(|_| ()),
                 };
                 from_x.and_then(|_| {
                     s.net.ik_tracked(
@@ -357,10 +356,12 @@ fn ik(model: &Model, v: Valid, s: &mut Scratches) -> KinematicsAnswer {
     a
 }
 
-/// FK through the OARBF feedback loop, from the position the robot
-/// observed at the most similar learned posture (the task half of the unit
-/// nearest in joint space). The answer: the position (m), the net's own
-/// reconstruction of the posture, iterations, convergence.
+/// FK through the OARBF by the feedback loop's convergence criterion
+/// (`Query::fk_search`: the task state in which the net reproduces q*
+/// best, and the net's output there; planar10-oarbf 15–22 mm where the
+/// plain loop from the most similar learned posture's position gave
+/// 110–220 mm). The answer: the position (m), the net's own
+/// reconstruction of the posture, evaluations, convergence (E^q ≤ E_th).
 fn fk(model: &Model, v: Valid, s: &mut Scratches) -> KinematicsAnswer {
     let Valid::Fk(q) = v else { unreachable!() };
     let Some(net) = model.net.as_deref() else {
@@ -372,10 +373,7 @@ fn fk(model: &Model, v: Valid, s: &mut Scratches) -> KinematicsAnswer {
     let (n, m) = (net.input_dim(), net.joints());
     let q = q.as_slice();
     s.net.params = model.query;
-    let r = net.nearest_position(q, &mut s.start[..n]).and_then(|_| {
-        s.net
-            .fk(net, q, &s.start[..n], &mut s.x[..n], &mut s.q[..m])
-    });
+    let r = s.net.fk_search(net, q, &mut s.x[..n], &mut s.q[..m]);
     let o = match r {
         Ok(o) => o,
         Err(e) => return kin_answer(answer::REJECTED, &e.to_string()),

@@ -8,6 +8,7 @@
 //! [`Query`] has been sized for the net.
 
 use serde::{Deserialize, Serialize};
+use std::ops::Range;
 use thiserror::Error;
 
 #[derive(Debug, Error, PartialEq)]
@@ -65,6 +66,9 @@ pub struct QueryOutcome {
 
 /// Activations below e^−CUTOFF of the largest are exactly zero.
 const CUTOFF: f64 = 30.0;
+
+/// Most compass-search evaluations of an FK search ([`Query::fk_search`]).
+pub const FK_SEARCH_EVALS: usize = 200;
 
 /// Units per block in the loops over the units (one AVX-512 or two AVX2
 /// vectors of f64).
@@ -323,39 +327,54 @@ impl Oarbf {
     /// ≤ H·e⁻³⁰ ≈ 10⁻¹¹ at 300 units) and are skipped by the output and the
     /// gradient step.
     ///
-    /// `pre`, if not empty, holds every unit's partial sum over the first
-    /// `start` coordinates (from [`Self::prefix_sums`]; an IK query's
-    /// driven x half stays the same in every iteration): the sums go on
-    /// from there, in the same order, so the result is the same bits.
-    fn activations(&self, z: &[f64], h: &mut Vec<f64>, start: usize, pre: &[f64]) {
+    /// `pre`, if not empty, holds every unit's partial sum over the
+    /// coordinates outside `rest` (from [`Self::partial_sums`]; an IK
+    /// query's driven x half stays the same in every iteration), and only
+    /// the coordinates in `rest` are added to it. With `pre` over 0..s and
+    /// `rest` = s..n+m the sums are taken in the same order as from
+    /// scratch, so the result is the same bits.
+    fn activations(&self, z: &[f64], h: &mut Vec<f64>, rest: Range<usize>, pre: &[f64]) {
         match isa() {
             // SAFETY: the CPU has these features (checked by isa()).
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { self.activations_avx512(z, h, start, pre) },
+            Isa::Avx512 => unsafe { self.activations_avx512(z, h, rest, pre) },
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { self.activations_avx2(z, h, start, pre) },
-            _ => self.activations_body(z, h, start, pre),
+            Isa::Avx2 => unsafe { self.activations_avx2(z, h, rest, pre) },
+            _ => self.activations_body(z, h, rest, pre),
         }
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn activations_avx2(&self, z: &[f64], h: &mut Vec<f64>, start: usize, pre: &[f64]) {
-        self.activations_body(z, h, start, pre)
+    unsafe fn activations_avx2(
+        &self,
+        z: &[f64],
+        h: &mut Vec<f64>,
+        rest: Range<usize>,
+        pre: &[f64],
+    ) {
+        self.activations_body(z, h, rest, pre)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,avx512f")]
-    unsafe fn activations_avx512(&self, z: &[f64], h: &mut Vec<f64>, start: usize, pre: &[f64]) {
-        self.activations_body(z, h, start, pre)
+    unsafe fn activations_avx512(
+        &self,
+        z: &[f64],
+        h: &mut Vec<f64>,
+        rest: Range<usize>,
+        pre: &[f64],
+    ) {
+        self.activations_body(z, h, rest, pre)
     }
 
-    /// Every unit's partial sum −Σ_{k<upto} β_k (c_k − z_k)² of the
-    /// exponent, in the order [`Self::activations`] adds them.
-    fn prefix_sums(&self, z: &[f64], upto: usize, pre: &mut Vec<f64>) {
+    /// Every unit's partial sum −Σ_{k ∈ coords} β_k (c_k − z_k)² of the
+    /// exponent, in coordinate order (the order [`Self::activations`]
+    /// adds them).
+    fn partial_sums(&self, z: &[f64], coords: Range<usize>, pre: &mut Vec<f64>) {
         pre.clear();
         pre.resize(self.units(), 0.0);
-        for k in 0..upto {
+        for k in coords {
             let w = if k < self.n { self.beta_x } else { self.beta_q };
             let zk = z[k];
             for (s, c) in pre.iter_mut().zip(&self.centres[k]) {
@@ -370,18 +389,17 @@ impl Oarbf {
     /// kept in `LANES` partial results: no loop carries a dependency
     /// through every unit, so none waits on an addition's latency per unit.
     #[inline(always)]
-    fn activations_body(&self, z: &[f64], h: &mut Vec<f64>, start: usize, pre: &[f64]) {
+    fn activations_body(&self, z: &[f64], h: &mut Vec<f64>, rest: Range<usize>, pre: &[f64]) {
         let units = self.units();
         h.clear();
-        let start = if pre.is_empty() {
+        let (start, d) = if pre.is_empty() {
             h.resize(units, 0.0);
-            0
+            (0, self.n + self.m)
         } else {
             debug_assert_eq!(pre.len(), units);
             h.extend_from_slice(pre);
-            start
+            (rest.start, rest.end)
         };
-        let d = self.n + self.m;
         let beta = |k: usize| if k < self.n { self.beta_x } else { self.beta_q };
         // Four or two coordinates per pass (fewer loads and stores of h),
         // each unit's sum still taken in coordinate order.
@@ -500,43 +518,6 @@ impl Oarbf {
         }
     }
 
-    /// A starting position for FK when the caller has none (m): the task
-    /// half of the centre of the unit nearest to `q` in normalised joint
-    /// space. Each centre is a sample the robot observed, so this is the
-    /// position measured at the most similar posture learned.
-    pub fn nearest_position(&self, q: &[f64], x_out: &mut [f64]) -> Result<(), OarbfError> {
-        if q.len() != self.m || x_out.len() != self.n {
-            return Err(OarbfError::Dimension {
-                what: "q / x_out",
-                got: q.len() + x_out.len(),
-                expected: self.m + self.n,
-            });
-        }
-        if q.iter().any(|v| !v.is_finite()) {
-            return Err(OarbfError::NonFinite {
-                what: "q",
-                values: q.to_vec(),
-            });
-        }
-        let mut best = (f64::INFINITY, 0);
-        for i in 0..self.units() {
-            let mut s = 0.0;
-            for (k, v) in q.iter().enumerate() {
-                let j = self.n + k;
-                let u = 2.0 * (v - self.lo[j]) / (self.hi[j] - self.lo[j]) - 1.0;
-                let t = u - self.centres[j][i];
-                s += t * t;
-            }
-            if s < best.0 {
-                best = (s, i);
-            }
-        }
-        for (k, x) in x_out.iter_mut().enumerate() {
-            *x = self.denormalise(k, self.centres[k][best.1]);
-        }
-        Ok(())
-    }
-
     /// z = [x, q] normalised to [−1, 1] (for the offline baseline).
     pub fn normalised(&self, x: &[f64], q: &[f64]) -> Vec<f64> {
         let mut z = vec![0.0; self.n + self.m];
@@ -546,7 +527,7 @@ impl Oarbf {
 
     /// Eq. 5.1 activations for a normalised z (for the offline baseline).
     pub fn activations_of(&self, z: &[f64], h: &mut Vec<f64>) {
-        self.activations(z, h, 0, &[])
+        self.activations(z, h, 0..0, &[])
     }
 
     /// Replaces all units: normalised centres and output columns, `n + m`
@@ -626,7 +607,7 @@ impl Oarbf {
         z.resize(d, 0.0);
         zhat.resize(d, 0.0);
         self.normalise(x, q, &mut z);
-        self.activations(&z, &mut h, 0, &[]);
+        self.activations(&z, &mut h, 0..0, &[]);
         self.output(&h, &mut zhat);
         let g = self.eta * w;
         for (k, row) in self.out.iter_mut().enumerate() {
@@ -757,6 +738,106 @@ impl Query {
         self.run(net, false, q_target, x_prev, q_out, x_out)
     }
 
+    /// FK by the loop's own convergence criterion instead of its iteration
+    /// (§5.1: an FK query has converged when the net reproduces the driven
+    /// posture, E^q = ‖q* − q̂‖ ≤ E_th): the net is driven by q*, and its
+    /// task state x is the one that minimises E^q(x) = ‖q* − [W h(x,
+    /// q*)]_q‖ (radians), found first over the units' task centres, then by
+    /// a compass search around the best (steps halving from 0.02 to 10⁻⁴
+    /// normalised units, at most [`FK_SEARCH_EVALS`] evaluations); the
+    /// answer is the net's output x̂ in that state, with its own q̂. The
+    /// plain loop ([`Self::fk`]) from an unrelated x_prev stays near it, as
+    /// the x kernel is the sharper one when βx > βq: planar10-oarbf FK
+    /// 380–630 mm from x_home, 15–22 mm this way (Table 5.3.1, 10 runs),
+    /// 52–63 mm if the loop is then iterated from the state found (it
+    /// drifts away from it; 2 runs).
+    /// `iterations` counts the one-pass evaluations (units + search + 1);
+    /// the q half's part of the exponents is computed once.
+    pub fn fk_search(
+        &mut self,
+        net: &Oarbf,
+        q_target: &[f64],
+        x_out: &mut [f64],
+        q_out: &mut [f64],
+    ) -> Result<QueryOutcome, OarbfError> {
+        let (n, m) = (net.n, net.m);
+        let d = n + m;
+        // Validates q* (and the buffers' sizes) like any query: the task
+        // half is a placeholder, inside the bounds.
+        self.prev.clear();
+        self.prev.extend_from_slice(&net.lo[..n]);
+        net.check(&self.prev, q_target)?;
+        if q_out.len() != m || x_out.len() != n {
+            return Err(OarbfError::Dimension {
+                what: "output buffer",
+                got: q_out.len() + x_out.len(),
+                expected: d,
+            });
+        }
+        self.z.resize(d, 0.0);
+        self.zhat.resize(d, 0.0);
+        net.normalise(&self.prev, q_target, &mut self.z);
+        net.partial_sums(&self.z, n..d, &mut self.pre);
+        // E^q² at the normalised task position held in z[..n].
+        let eval = |qy: &mut Query| -> f64 {
+            net.activations(&qy.z, &mut qy.h, 0..n, &qy.pre);
+            net.output(&qy.h, &mut qy.zhat);
+            let mut e2 = 0.0;
+            for k in n..d {
+                let e = net.denormalise(k, qy.zhat[k]) - net.denormalise(k, qy.z[k]);
+                e2 += e * e;
+            }
+            e2
+        };
+        let (mut best_e, mut best_i) = (f64::INFINITY, 0);
+        for i in 0..net.units() {
+            for k in 0..n {
+                self.z[k] = net.centres[k][i];
+            }
+            let e = eval(self);
+            if e < best_e {
+                (best_e, best_i) = (e, i);
+            }
+        }
+        // target: the best normalised task position so far.
+        self.target.clear();
+        self.target.extend((0..n).map(|k| net.centres[k][best_i]));
+        let (mut step, mut evals) = (0.02, 0);
+        while step >= 1e-4 && evals < FK_SEARCH_EVALS {
+            let mut improved = false;
+            for k in 0..n {
+                for sign in [1.0, -1.0] {
+                    self.z[..n].copy_from_slice(&self.target);
+                    self.z[k] = (self.z[k] + sign * step).clamp(-1.0, 1.0);
+                    let e = eval(self);
+                    evals += 1;
+                    if e < best_e {
+                        best_e = e;
+                        self.target[k] = self.z[k];
+                        improved = true;
+                    }
+                }
+            }
+            if !improved {
+                step *= 0.5;
+            }
+        }
+        // The answer: the net's output in that state (x̂ and its own q̂).
+        self.z[..n].copy_from_slice(&self.target);
+        let e = eval(self).sqrt();
+        for k in 0..n {
+            x_out[k] = net.denormalise(k, self.zhat[k]);
+        }
+        for k in 0..m {
+            q_out[k] = net.denormalise(n + k, self.zhat[n + k]);
+        }
+        Ok(QueryOutcome {
+            iterations: net.units() + evals + 1,
+            converged: e <= self.params.e_th,
+            residual: e,
+        })
+    }
+
     fn run(
         &mut self,
         net: &Oarbf,
@@ -791,15 +872,15 @@ impl Query {
             converged: false,
             residual: f64::INFINITY,
         };
-        let start = if inverse {
-            net.prefix_sums(&self.z, n, &mut self.pre);
-            n
+        let rest = if inverse {
+            net.partial_sums(&self.z, 0..n, &mut self.pre);
+            n..d
         } else {
             self.pre.clear();
-            0
+            0..d
         };
         for it in 1..=self.params.max_iterations {
-            net.activations(&self.z, &mut self.h, start, &self.pre);
+            net.activations(&self.z, &mut self.h, rest.clone(), &self.pre);
             net.output(&self.h, &mut self.zhat);
             // Residual of the driven half, in metres or radians.
             let mut r2 = 0.0;
@@ -886,37 +967,18 @@ mod tests {
         let mut n = Oarbf::new(&[[-1.0, 1.0]], &[[-1.0, 1.0]], &[0.0], &[0.0], 2.0, 0.1).unwrap();
         n.add_unit(&[1.0], &[0.0]).unwrap();
         let mut h = Vec::new();
-        n.activations(&[0.5, 0.0], &mut h, 0, &[]);
+        n.activations(&[0.5, 0.0], &mut h, 0..0, &[]);
         assert!((h[0] - 0.5).abs() < 1e-15 && (h[1] - 0.5).abs() < 1e-15);
         // z = (0, 0.5): a₀ = exp(−βq·0.25), a₁ = exp(−βx·1 − βq·0.25) → h₀ = 1/(1+e⁻²).
-        n.activations(&[0.0, 0.5], &mut h, 0, &[]);
+        n.activations(&[0.0, 0.5], &mut h, 0..0, &[]);
         assert!((h[0] - 1.0 / (1.0 + (-2.0f64).exp())).abs() < 1e-15);
         assert!((h.iter().sum::<f64>() - 1.0).abs() < 1e-15);
     }
 
-    /// The FK start: the task half of the unit nearest in joint space
-    /// (hand-placed units; the x halves do not enter the distance).
-    #[test]
-    fn nearest_position_is_the_task_half_of_the_nearest_unit_in_q() {
-        let mut n = Oarbf::new(&[[-1.0, 1.0]], &[[-2.0, 2.0]], &[0.5], &[1.0], 5.0, 0.5).unwrap();
-        n.add_unit(&[-0.9], &[-1.5]).unwrap();
-        n.add_unit(&[0.9], &[-0.2]).unwrap();
-        let mut x = [0.0];
-        n.nearest_position(&[-1.2], &mut x).unwrap();
-        assert!((x[0] + 0.9).abs() < 1e-12, "{x:?}");
-        n.nearest_position(&[0.1], &mut x).unwrap();
-        assert!((x[0] - 0.9).abs() < 1e-12, "{x:?}");
-        n.nearest_position(&[1.9], &mut x).unwrap();
-        assert!((x[0] - 0.5).abs() < 1e-12, "{x:?}");
-        assert!(n.nearest_position(&[f64::NAN], &mut x).is_err());
-        assert!(n.nearest_position(&[0.0, 0.0], &mut x).is_err());
-    }
-
     /// The dispatched path (AVX-512 or AVX2) and the portable path compute
     /// the same bits (the claim that lets the dispatch be invisible): a net
-    /// of 37 units (so
-    /// the vector loops' remainders run too), IK and FK queries and a
-    /// training step, compared bit for bit.
+    /// of 37 units (so the vector loops' remainders run too), IK, FK and
+    /// FK-search queries and a training step, compared bit for bit.
     #[test]
     fn avx2_and_portable_paths_agree_bit_for_bit() {
         let mut net = Oarbf::new(
@@ -948,12 +1010,17 @@ mod tests {
             let (mut xf, mut qf) = ([0.0; 2], [0.0; 3]);
             qy.fk(&n, &[0.4, -0.3, 0.2], &[0.0, 0.0], &mut xf, &mut qf)
                 .unwrap();
+            let (mut xs, mut qs) = ([0.0; 2], [0.0; 3]);
+            qy.fk_search(&n, &[0.4, -0.3, 0.2], &mut xs, &mut qs)
+                .unwrap();
             set_portable_only(false);
             let bits: Vec<u64> = qo
                 .iter()
                 .chain(&xo)
                 .chain(&xf)
                 .chain(&qf)
+                .chain(&xs)
+                .chain(&qs)
                 .map(|v| v.to_bits())
                 .collect();
             (bits, o.iterations, n)
@@ -989,9 +1056,9 @@ mod tests {
         }
         let z = net.normalised(&[0.3, -0.2], &[0.5, -1.0, 0.2, 1.5, -0.7]);
         let (mut full, mut part, mut pre) = (Vec::new(), Vec::new(), Vec::new());
-        net.activations(&z, &mut full, 0, &[]);
-        net.prefix_sums(&z, 2, &mut pre);
-        net.activations(&z, &mut part, 2, &pre);
+        net.activations(&z, &mut full, 0..0, &[]);
+        net.partial_sums(&z, 0..2, &mut pre);
+        net.activations(&z, &mut part, 2..7, &pre);
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&full), bits(&part));
         assert!((full.iter().sum::<f64>() - 1.0).abs() < 1e-12);
@@ -1069,6 +1136,49 @@ mod tests {
 
     /// Two solutions for the same x (x = |q|): the feedback loop answers the
     /// one on the side of the previous posture.
+    /// FK on one learned line q = 2x − 1 with the x kernel the sharper
+    /// one (βx = 20, βq = 2): the plain loop from a far x_prev stays near
+    /// it; the search for the state that reproduces q* finds x = (q*+1)/2.
+    #[test]
+    fn fk_search_finds_the_state_the_plain_loop_misses() {
+        let mut n = Oarbf::new(&[[0.0, 1.0]], &[[-1.0, 1.0]], &[0.5], &[0.0], 20.0, 0.5).unwrap();
+        n.set_beta_q(2.0).unwrap();
+        for k in 0..=10 {
+            let x = k as f64 * 0.1;
+            n.add_unit(&[x], &[2.0 * x - 1.0]).unwrap();
+        }
+        for _ in 0..300 {
+            for k in 0..=50 {
+                let x = k as f64 * 0.02;
+                n.train(&[x], &[2.0 * x - 1.0], 1.0).unwrap();
+            }
+        }
+        let mut query = Query::new(QueryParams::default(), 2, 32);
+        let (mut xo, mut qo) = ([0.0], [0.0]);
+        for q_star in [-0.6, 0.2, 0.6] {
+            let want = (q_star + 1.0) / 2.0;
+            query.fk(&n, &[q_star], &[0.05], &mut xo, &mut qo).unwrap();
+            let plain = (xo[0] - want).abs();
+            let o = query.fk_search(&n, &[q_star], &mut xo, &mut qo).unwrap();
+            let search = (xo[0] - want).abs();
+            assert!(
+                search < 0.02,
+                "q* {q_star}: x {} (want {want}), {o:?}",
+                xo[0]
+            );
+            assert!((qo[0] - q_star).abs() < 0.05, "q̂ {} for q* {q_star}", qo[0]);
+            assert!(o.iterations > n.units(), "{o:?}");
+            if q_star > 0.0 {
+                assert!(
+                    plain > 5.0 * search,
+                    "plain loop {plain} vs search {search}"
+                );
+            }
+        }
+        assert!(query.fk_search(&n, &[f64::NAN], &mut xo, &mut qo).is_err());
+        assert!(query.fk_search(&n, &[0.1, 0.2], &mut xo, &mut qo).is_err());
+    }
+
     #[test]
     fn feedback_loop_keeps_the_branch_of_the_previous_posture() {
         let mut n = Oarbf::new(&[[0.0, 1.0]], &[[-1.0, 1.0]], &[0.5], &[0.5], 5.0, 0.5).unwrap();

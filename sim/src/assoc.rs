@@ -54,8 +54,14 @@ pub struct BranchResult {
     pub llm_ik_rmse_test_m: f64,
     pub oarbf_ik_rmse_train_m: f64,
     pub oarbf_ik_rmse_test_m: f64,
+    /// FK as babble serves it ([`babble::oarbf::Query::fk_search`]: the
+    /// task state that minimises E^q, the net's output there), driven by
+    /// this branch's LLM posture for each goal.
     pub oarbf_fk_rmse_train_m: f64,
     pub oarbf_fk_rmse_test_m: f64,
+    /// FK through the plain feedback loop from x_home (Fig. 5.1.2b).
+    pub oarbf_fk_loop_rmse_train_m: f64,
+    pub oarbf_fk_loop_rmse_test_m: f64,
     /// Share of OARBF IK answers (training and test goals, from this home)
     /// whose curvature sign is the home posture's.
     pub consistency: f64,
@@ -172,7 +178,8 @@ fn evaluate(sc: &Scenario, a: &AssociativeGb, b: usize, q: &mut Query) -> Branch
     let homes: Vec<&[f64]> = a.branches().iter().map(|b| b.q_home.as_slice()).collect();
     let all: Vec<&Vec<f64>> = ans_tr.iter().chain(&ans_te).collect();
     let consistent = all.iter().filter(|q| in_branch(sc, &homes, b, q)).count();
-    // FK: drive with this branch's LLM posture for each goal, start at x_home.
+    // FK through the plain loop: drive with this branch's LLM posture for
+    // each goal, start at x_home.
     let (mut xo, mut qo) = (vec![0.0; n], vec![0.0; m]);
     let mut fk_err = |goals: &[Vec<f64>]| -> Vec<f64> {
         goals
@@ -209,6 +216,17 @@ fn evaluate(sc: &Scenario, a: &AssociativeGb, b: usize, q: &mut Query) -> Branch
             .collect()
     };
     let (fkt_tr, fkt_te) = (fk_tracked(&sc.train), fk_tracked(&sc.test));
+    let mut fk_search = |goals: &[Vec<f64>]| -> Vec<f64> {
+        goals
+            .iter()
+            .map(|g| {
+                let qs = br.gb.estimate(g).unwrap();
+                q.fk_search(a.net(), &qs, &mut xo, &mut qo).unwrap();
+                dist(&xo, &sc.robot.fk_vec(&qs))
+            })
+            .collect()
+    };
+    let (fks_tr, fks_te) = (fk_search(&sc.train), fk_search(&sc.test));
     let (tr_err, tr_ans) = tracked_ik(sc, a.net(), q, &sc.train, &br.x_home, &br.q_home);
     let (te_err, te_ans) = tracked_ik(sc, a.net(), q, &sc.test, &br.x_home, &br.q_home);
     let tracked: Vec<&Vec<f64>> = tr_ans.iter().chain(&te_ans).collect();
@@ -249,8 +267,10 @@ fn evaluate(sc: &Scenario, a: &AssociativeGb, b: usize, q: &mut Query) -> Branch
         llm_ik_rmse_test_m: test_rmse(&llm_err(&sc.test)),
         oarbf_ik_rmse_train_m: stats::rmse(&ik_tr),
         oarbf_ik_rmse_test_m: test_rmse(&ik_te),
-        oarbf_fk_rmse_train_m: stats::rmse(&fk_tr),
-        oarbf_fk_rmse_test_m: test_rmse(&fk_te),
+        oarbf_fk_rmse_train_m: stats::rmse(&fks_tr),
+        oarbf_fk_rmse_test_m: test_rmse(&fks_te),
+        oarbf_fk_loop_rmse_train_m: stats::rmse(&fk_tr),
+        oarbf_fk_loop_rmse_test_m: test_rmse(&fk_te),
         consistency: consistent as f64 / all.len() as f64,
         max_joint_jump_rad: jump,
         ik_iterations_mean: stats::mean(&its.iter().map(|i| i.0 as f64).collect::<Vec<_>>()),
@@ -513,6 +533,8 @@ pub fn run_assoc_experiment(
                 oarbf_ik_tracked_rmse_test_m: col(&|x| x.oarbf_ik_tracked_rmse_test_m),
                 oarbf_fk_tracked_rmse_train_m: col(&|x| x.oarbf_fk_tracked_rmse_train_m),
                 oarbf_fk_tracked_rmse_test_m: col(&|x| x.oarbf_fk_tracked_rmse_test_m),
+                oarbf_fk_loop_rmse_train_m: col(&|x| x.oarbf_fk_loop_rmse_train_m),
+                oarbf_fk_loop_rmse_test_m: col(&|x| x.oarbf_fk_loop_rmse_test_m),
                 consistency_tracked: results
                     .iter()
                     .map(|r| r.branches[b].consistency_tracked)
@@ -605,6 +627,18 @@ pub fn format_assoc_report(r: &AssocReport) -> String {
             b.consistency_tracked,
             mm(b.oarbf_fk_tracked_rmse_train_m),
             mm(b.oarbf_fk_tracked_rmse_test_m)
+        );
+    }
+    s += &format!(
+        "\nFK through the plain feedback loop (x fed back from x_home; OARBF FK above: the state minimising E^q):\n{:<16} {:>10} {:>10}\n",
+        "branch", "FK train", "FK test"
+    );
+    for b in &r.branches {
+        s += &format!(
+            "{:<16} {:>10.2} {:>10.2}\n",
+            b.name,
+            mm(b.oarbf_fk_loop_rmse_train_m),
+            mm(b.oarbf_fk_loop_rmse_test_m)
         );
     }
     s += "(RMSE in mm; consistency: smallest share over runs; jump: largest over runs)\n";

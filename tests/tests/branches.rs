@@ -181,16 +181,17 @@ fn branches_oarbf_queries_and_home_switching() {
                 "{branch}/{solver}: median IK error {e} m ({errs:?})"
             );
             if solver == "oarbf" {
-                // Far from the thesis's ≤ 24 mm (README, #5); a bound that a
-                // broken FK path (e.g. answering x_home) does not meet.
                 // The net's own prediction of where its answer lands.
                 let p = median(pred_errs.clone());
                 assert!(
                     p < 0.03,
                     "{branch}: predicted x off by {p} m ({pred_errs:?})"
                 );
+                // FK of the answer as babbled serves it (the state in which
+                // the net reproduces the posture; README "FK"): the plain
+                // loop from the nearest unit's position gave 110–220 mm.
                 let f = median(fk_errs.clone());
-                assert!(f < 0.2, "{branch}: median FK error {f} m ({fk_errs:?})");
+                assert!(f < 0.03, "{branch}: median FK error {f} m ({fk_errs:?})");
             }
         }
     }

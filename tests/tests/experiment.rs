@@ -369,6 +369,8 @@ fn oarbf_branches_share_one_network() {
             "oarbf_ik_rmse_test_m",
             "oarbf_fk_rmse_train_m",
             "oarbf_fk_rmse_test_m",
+            "oarbf_fk_loop_rmse_train_m",
+            "oarbf_fk_loop_rmse_test_m",
             "max_joint_jump_rad",
         ] {
             assert!(x[k].as_f64().unwrap().is_finite(), "{k}: {x}");
