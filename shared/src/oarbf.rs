@@ -43,6 +43,18 @@ pub struct QueryParams {
     pub e_th: f64,
     pub fixed_point_tol: f64,
     pub max_iterations: usize,
+    /// IK start (the choice the previous state makes, §5.1): the loop
+    /// starts from the learned posture nearest q_prev among the units
+    /// whose task part reaches x* within `seed_window` of the best
+    /// (−βx‖x* − cx‖² ≥ best − seed_window), instead of from q_prev
+    /// itself. 0 starts from q_prev. Table 5.3.1: consistency 90–94 % →
+    /// 100 % in all 10 runs (windows 3–12 alike), README "IK start".
+    #[serde(default = "default_seed_window")]
+    pub seed_window: f64,
+}
+
+fn default_seed_window() -> f64 {
+    3.0
 }
 
 impl Default for QueryParams {
@@ -51,6 +63,7 @@ impl Default for QueryParams {
             e_th: 1e-3,
             fixed_point_tol: 1e-4,
             max_iterations: 200,
+            seed_window: default_seed_window(),
         }
     }
 }
@@ -366,6 +379,38 @@ impl Oarbf {
         pre: &[f64],
     ) {
         self.activations_body(z, h, rest, pre)
+    }
+
+    /// The IK start ([`QueryParams::seed_window`]): among the units whose
+    /// task-space exponent `pre` (−βx‖x* − cx‖², from [`Self::partial_sums`])
+    /// is within `window` of the best, the one whose posture is nearest to
+    /// the posture in z's joint half (normalised); its posture replaces it.
+    /// A unit is a posture the robot learned near x*, so the loop starts
+    /// inside one branch — the one nearest the previous posture — instead
+    /// of from an average of the branches' units weighted by q_prev (which
+    /// near another branch's home, where its units are dense, lands in that
+    /// branch). Unchanged if no unit qualifies (non-finite input).
+    fn seed_posture(&self, z: &mut [f64], pre: &[f64], window: f64) {
+        let n = self.n;
+        let best = pre.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+        let (mut pick, mut nearest) = (None, f64::INFINITY);
+        for (i, &p) in pre.iter().enumerate() {
+            if p >= best - window {
+                let mut dq = 0.0;
+                for (k, zk) in z.iter().enumerate().skip(n) {
+                    let e = self.centres[k][i] - zk;
+                    dq += e * e;
+                }
+                if dq < nearest {
+                    (pick, nearest) = (Some(i), dq);
+                }
+            }
+        }
+        if let Some(i) = pick {
+            for (k, zk) in z.iter_mut().enumerate().skip(n) {
+                *zk = self.centres[k][i];
+            }
+        }
     }
 
     /// Every unit's partial sum −Σ_{k ∈ coords} β_k (c_k − z_k)² of the
@@ -874,6 +919,9 @@ impl Query {
         };
         let rest = if inverse {
             net.partial_sums(&self.z, 0..n, &mut self.pre);
+            if self.params.seed_window > 0.0 {
+                net.seed_posture(&mut self.z, &self.pre, self.params.seed_window);
+            }
             n..d
         } else {
             self.pre.clear();
@@ -1177,6 +1225,42 @@ mod tests {
         }
         assert!(query.fk_search(&n, &[f64::NAN], &mut xo, &mut qo).is_err());
         assert!(query.fk_search(&n, &[0.1, 0.2], &mut xo, &mut qo).is_err());
+    }
+
+    /// The IK start near another branch's dense units: branch A (q = x)
+    /// has a unit every 0.1, branch B (q = −x) one every 0.01 around x =
+    /// 0.9. From q_prev = 0.3 (branch A) the seeded query starts at A's
+    /// learned posture near x* and stays in A.
+    #[test]
+    fn seeded_ik_starts_in_the_branch_nearest_the_previous_posture() {
+        let mut n = Oarbf::new(&[[0.0, 1.0]], &[[-1.0, 1.0]], &[0.0], &[0.0], 20.0, 0.5).unwrap();
+        n.set_beta_q(2.0).unwrap();
+        for k in 1..=10 {
+            let x = k as f64 * 0.1;
+            n.add_unit(&[x], &[x]).unwrap();
+        }
+        for k in 80..=100 {
+            let x = k as f64 * 0.01;
+            n.add_unit(&[x], &[-x]).unwrap();
+        }
+        for _ in 0..200 {
+            for k in 0..=20 {
+                let x = k as f64 * 0.05;
+                n.train(&[x], &[x], 1.0).unwrap();
+            }
+            for k in 80..=100 {
+                let x = k as f64 * 0.01;
+                n.train(&[x], &[-x], 1.0).unwrap();
+            }
+        }
+        let mut query = Query::new(QueryParams::default(), 2, 64);
+        let (mut qo, mut xo) = ([0.0], [0.0]);
+        for target in [0.85, 0.9, 0.95] {
+            query.ik(&n, &[target], &[0.3], &mut qo, &mut xo).unwrap();
+            assert!((qo[0] - target).abs() < 0.1, "A at {target}: {}", qo[0]);
+            query.ik(&n, &[target], &[-0.8], &mut qo, &mut xo).unwrap();
+            assert!((qo[0] + target).abs() < 0.1, "B at {target}: {}", qo[0]);
+        }
     }
 
     #[test]

@@ -52,6 +52,7 @@ struct OarbfSection {
     beta_q: Option<f64>,
     e_th: Option<f64>,
     fixed_point_tol: Option<f64>,
+    seed_window: Option<f64>,
     max_iterations: Option<usize>,
 }
 
@@ -408,6 +409,9 @@ impl Scenario {
             if let Some(t) = o.fixed_point_tol {
                 query.fixed_point_tol = t;
             }
+            if let Some(w) = o.seed_window {
+                query.seed_window = w;
+            }
             if let Some(i) = o.max_iterations {
                 query.max_iterations = i;
             }
@@ -434,6 +438,12 @@ impl Scenario {
                 problems.push(format!(
                     "oarbf.fixed_point_tol = {}: must be a finite number > 0 (normalised units)",
                     query.fixed_point_tol
+                ));
+            }
+            if !(query.seed_window >= 0.0 && query.seed_window.is_finite()) {
+                problems.push(format!(
+                    "oarbf.seed_window = {}: must be a finite number >= 0 (0: IK starts from the previous posture itself)",
+                    query.seed_window
                 ));
             }
             if query.max_iterations == 0 {
@@ -686,6 +696,10 @@ eta = 0.2
         )
         .unwrap();
         assert_eq!(ok.oarbf.unwrap().query.fixed_point_tol, 1e-6);
+        let e = problems(&format!(
+            "{GOOD}\n[oarbf]\nbeta_x = 5.0\nseed_window = -1.0\n"
+        ));
+        assert!(e.contains("oarbf.seed_window = -1: must be"), "{e}");
         let e = problems(&GOOD.replace("eta = 0.2", "window = 3\nsignal = \"best\""));
         assert!(
             e.contains("learning.window = 3") && e.contains("learning.signal = \"best\""),
