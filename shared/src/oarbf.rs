@@ -1029,23 +1029,7 @@ mod tests {
     /// FK-search queries and a training step, compared bit for bit.
     #[test]
     fn avx2_and_portable_paths_agree_bit_for_bit() {
-        let mut net = Oarbf::new(
-            &[[-1.0, 1.0]; 2],
-            &[[-2.0, 2.0]; 3],
-            &[0.1, 0.2],
-            &[0.0; 3],
-            7.0,
-            0.3,
-        )
-        .unwrap();
-        let mut rng = crate::rng::Rng::seed(7);
-        let mut u = |s: f64| s * (2.0 * rng.uniform() - 1.0);
-        for _ in 0..36 {
-            let x = [u(1.0), u(1.0)];
-            let q = [u(2.0), u(2.0), u(2.0)];
-            net.add_unit(&x, &q).unwrap();
-            net.train(&x, &q, 0.7).unwrap();
-        }
+        let net = random_net(3, 7.0, 7);
         let run = |portable: bool| {
             set_portable_only(portable);
             let mut n = net.clone();
@@ -1085,32 +1069,47 @@ mod tests {
     /// remainders run too), on the dispatched and the portable code.
     #[test]
     fn activations_from_the_prefix_are_the_same_bits() {
+        let net = random_net(5, 9.0, 11);
+        let z = net.normalised(&[0.3, -0.2], &[0.5, -1.0, 0.2, 1.5, -0.7]);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let mut all = Vec::new();
+        for portable in [false, true] {
+            set_portable_only(portable);
+            let (mut full, mut part, mut pre) = (Vec::new(), Vec::new(), Vec::new());
+            net.activations(&z, &mut full, 0..0, &[]);
+            net.partial_sums(&z, 0..2, &mut pre);
+            net.activations(&z, &mut part, 2..7, &pre);
+            set_portable_only(false);
+            assert_eq!(bits(&full), bits(&part), "portable: {portable}");
+            assert!((full.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+            assert!(full.iter().filter(|&&h| h > 1e-6).count() > 3, "{full:?}");
+            all.push(bits(&full));
+        }
+        assert_eq!(all[0], all[1]);
+    }
+
+    /// A net over 2 task and `joints` joint coordinates with 36 units at
+    /// seeded random samples, each trained once (37 units with the first:
+    /// the vector loops' remainders run too).
+    fn random_net(joints: usize, beta_x: f64, seed: u64) -> Oarbf {
         let mut net = Oarbf::new(
             &[[-1.0, 1.0]; 2],
-            &[[-2.0, 2.0]; 5],
+            &vec![[-2.0, 2.0]; joints],
             &[0.1, 0.2],
-            &[0.0; 5],
-            9.0,
+            &vec![0.0; joints],
+            beta_x,
             0.3,
         )
         .unwrap();
-        let mut rng = crate::rng::Rng::seed(11);
+        let mut rng = crate::rng::Rng::seed(seed);
         let mut u = |s: f64| s * (2.0 * rng.uniform() - 1.0);
         for _ in 0..36 {
             let x = [u(1.0), u(1.0)];
-            let q = [u(2.0), u(2.0), u(2.0), u(2.0), u(2.0)];
+            let q: Vec<f64> = (0..joints).map(|_| u(2.0)).collect();
             net.add_unit(&x, &q).unwrap();
             net.train(&x, &q, 0.7).unwrap();
         }
-        let z = net.normalised(&[0.3, -0.2], &[0.5, -1.0, 0.2, 1.5, -0.7]);
-        let (mut full, mut part, mut pre) = (Vec::new(), Vec::new(), Vec::new());
-        net.activations(&z, &mut full, 0..0, &[]);
-        net.partial_sums(&z, 0..2, &mut pre);
-        net.activations(&z, &mut part, 2..7, &pre);
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(&full), bits(&part));
-        assert!((full.iter().sum::<f64>() - 1.0).abs() < 1e-12);
-        assert!(full.iter().filter(|&&h| h > 1e-6).count() > 3, "{full:?}");
+        net
     }
 
     #[test]
