@@ -38,8 +38,9 @@ pub struct QueryParams {
     /// point (the net's own x̂ of a learned posture rarely reproduces x*
     /// within 1 mm); the loop contracts about 10× per iteration there, so
     /// 10⁻⁴ leaves the answer ~10⁻⁵ of a range from the exact fixed point:
-    /// planar10-oarbf IK RMSE 4.346 mm against 4.348 mm at 10⁻⁶, with 5.5
-    /// instead of 7.6 iterations (`sim/examples/oarbf_query.rs`).
+    /// on the 309-unit benchmark net (`sim/examples/oarbf_query.rs`) IK
+    /// RMSE 8.443 mm against 8.451 mm at 10⁻⁶ with the seeded start (4.346
+    /// against 4.348 mm from q_prev itself), 5.5 instead of 7.6 iterations.
     pub e_th: f64,
     pub fixed_point_tol: f64,
     pub max_iterations: usize,
