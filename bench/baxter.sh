@@ -15,3 +15,13 @@ for s in baxter-demo baxter-demo-eta0.5; do
 done
 ./target/release/babble-sim experiment --scenario sim/scenarios/baxter-two-solutions.toml --runs 20 \
   --quiet --json bench/results/baxter-two-solutions.json | tee bench/results/baxter-two-solutions.txt
+# The two-solutions spreads and epochs were chosen on seed 1 (README): the
+# same scenario with other seeds, as a check out of that sample.
+for s in 2 3 4 5; do
+  tmp=$(mktemp --suffix .toml)
+  sed "s/^seed = 1$/seed = $s/" sim/scenarios/baxter-two-solutions.toml > "$tmp"
+  grep -q "^seed = $s$" "$tmp"
+  ./target/release/babble-sim experiment --scenario "$tmp" --runs 20 --quiet \
+    --json "bench/results/baxter-two-solutions-seed$s.json" | tee "bench/results/baxter-two-solutions-seed$s.txt"
+  rm -f "$tmp"
+done

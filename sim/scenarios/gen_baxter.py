@@ -110,9 +110,13 @@ def two_solutions():
     one OARBF shared. 30 goals on a 2 x 3 x 5 grid (10 cm) around both homes'
     end-effector positions ((0.659, 0.405, 0.080) and (0.670, 0.293, 0.130)
     m), 27 test goals uniformly inside. eta = 0.5 (0.0725 does not learn
-    here, see README); beta_x = 20 (with the thesis's 5 every OARBF answer
-    falls into the second branch); 10 epochs of 1000 samples per branch
-    (with 40, the second branch overwrites the first)."""
+    here, see README). The net normalises x from the accepted workspace
+    (1.5 x 2.2 x 2.1 m), in which the goal box (0.1 x 0.2 x 0.4 m) is small,
+    so its task kernel must be sharp: beta_x = 160 and beta_q = 14 (a grid
+    over beta_x 10-640 and beta_q 4-34, README "two solutions"; with the
+    thesis's 5 every OARBF answer falls into the second branch, with 20 the
+    IK RMSE is ~18 mm). 15 epochs of 1000 samples per branch (thesis 5: there
+    our OARBF is at ~12 mm; with 30 the branches' answers mix)."""
     xs, ys, zs = (0.60, 0.70), (0.20, 0.30, 0.40), (-0.05, 0.05, 0.15, 0.25, 0.35)
     train = grid(xs, ys, zs)
     rnd = random.Random(13)
@@ -133,7 +137,8 @@ trial_error = "performance"
 w_eff_max = 1.0
 
 [oarbf]
-beta_x = 20.0                    # thesis 5: the branches merge (README); beta_q = n/m * beta_x
+beta_x = 160.0                   # normalised from the wide workspace (docstring); thesis 5
+beta_q = 14.0                    # Eq. 5.2 would give n/m * beta_x = 68.6 (README)
 e_th = 0.001                     # m: feedback loop stops when x_hat reproduces x* this well
 max_iterations = 200
 """
@@ -141,12 +146,12 @@ max_iterations = 200
 [[branches]]
 name = "home-a"
 home = {HOME}
-epochs = 10
+epochs = 15
 
 [[branches]]
 name = "home-b"
 home = {HOME_B}
-epochs = 10
+epochs = 15
 """
     return text
 
