@@ -6,7 +6,9 @@
 //! snapshot file, byte for byte (bincode of the whole learner: prototypes,
 //! weights, goals, error statistics, interest, strategy, random streams).
 
-use babble_tests::{bin, log_field, stop_sim, unique_prefix, workspace, Proc, TempDir};
+use babble_tests::{
+    bin, log_field, remove_node_leftovers_of, stop_sim, unique_prefix, workspace, Proc, TempDir,
+};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::Mutex;
@@ -225,6 +227,7 @@ fn kill_9_during_service_creation_never_blocks_the_next_start() {
 
     let (from, to) = service_creation_window(&prefix, &dir);
     let mut rng = Lcg(0x57a7_2026);
+    let mut killed = Vec::new();
     for i in 0..20 {
         let log = dir.path().join(format!("run{i}.log"));
         let mut child = daemon(SCENARIO, &prefix, &state, 200, &log)
@@ -234,6 +237,7 @@ fn kill_9_during_service_creation_never_blocks_the_next_start() {
         std::thread::sleep(Duration::from_micros(us));
         child.kill().unwrap(); // SIGKILL (or a no-op on a run that ended)
         child.wait().unwrap();
+        killed.push(child.id());
     }
     let last_log = dir.path().join("final.log");
     let status = run_to_end(SCENARIO, &prefix, &state, 200, &last_log);
@@ -245,6 +249,8 @@ fn kill_9_during_service_creation_never_blocks_the_next_start() {
     stop_sim(s, &sim_log);
     let left = static_configs(&prefix);
     assert!(left.is_empty(), "left after both stopped: {left:?}");
+    let left = remove_node_leftovers_of(&killed);
+    assert!(left.is_empty(), "node files of the killed runs: {left:?}");
 }
 
 /// Returns the killed runs' logs, concatenated.
@@ -286,6 +292,7 @@ fn kill_9_at_20_random_moments(sc: &str, epochs: u64, tag: &str) -> String {
     let mut rng = Lcg(0x5eed_2026);
     let mut resumed_at = Vec::new();
     let mut logs = String::new();
+    let mut killed = Vec::new();
     for i in 0..20 {
         let log = dir.path().join(format!("run{i}.log"));
         let mut child = daemon(sc, &prefix, &state, epochs, &log).spawn().unwrap();
@@ -297,6 +304,7 @@ fn kill_9_at_20_random_moments(sc: &str, epochs: u64, tag: &str) -> String {
         );
         child.kill().unwrap(); // SIGKILL
         child.wait().unwrap();
+        killed.push(child.id());
         let text = std::fs::read_to_string(&log).unwrap();
         logs.push_str(&text);
         if i > 0 {
@@ -318,6 +326,8 @@ fn kill_9_at_20_random_moments(sc: &str, epochs: u64, tag: &str) -> String {
     assert!(text.contains("resumed from"), "{text}");
     let (_, got) = newest_snapshot(&state);
     let samples = stop_sim(s, &sim_log).samples;
+    let left = remove_node_leftovers_of(&killed);
+    assert!(left.is_empty(), "node files of the killed runs: {left:?}");
     // At most the sample under way at each kill is executed twice.
     let redone = samples - ref_samples;
     eprintln!(
