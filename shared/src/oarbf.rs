@@ -52,6 +52,22 @@ pub struct QueryParams {
     /// 100 % in all 10 runs (windows 3–12 alike), README "IK start".
     #[serde(default = "default_seed_window")]
     pub seed_window: f64,
+    /// IK: when the loop ends with the net's own x̂ more than
+    /// `retarget_above` (metres) from x*, up to this many more loops from
+    /// the posture reached, each driven with the previous drive + (x* − x̂),
+    /// keeping the answer whose x̂ is nearest x*. 0: off (§5.1's loop).
+    #[serde(default = "default_retarget_rounds")]
+    pub retarget_rounds: usize,
+    #[serde(default = "default_retarget_above")]
+    pub retarget_above: f64,
+}
+
+fn default_retarget_rounds() -> usize {
+    1
+}
+
+fn default_retarget_above() -> f64 {
+    0.005
 }
 
 fn default_seed_window() -> f64 {
@@ -65,6 +81,8 @@ impl Default for QueryParams {
             fixed_point_tol: 1e-4,
             max_iterations: 200,
             seed_window: default_seed_window(),
+            retarget_rounds: default_retarget_rounds(),
+            retarget_above: default_retarget_above(),
         }
     }
 }
@@ -681,6 +699,10 @@ pub struct Query {
     /// Tracked IK: the moving target and the previous answer.
     target: Vec<f64>,
     prev: Vec<f64>,
+    /// IK retargeting: the goal x* (normalised) and the best answer so far
+    /// (z, then ẑ).
+    goal: Vec<f64>,
+    best: Vec<f64>,
 }
 
 impl Query {
@@ -694,6 +716,8 @@ impl Query {
             zhat: vec![0.0; dim],
             target: vec![0.0; dim],
             prev: vec![0.0; dim],
+            goal: vec![0.0; dim],
+            best: vec![0.0; 2 * dim],
         }
     }
 
@@ -928,6 +952,90 @@ impl Query {
             self.pre.clear();
             0..d
         };
+        outcome = self.iterate(net, dr, rest.clone(), outcome);
+        if inverse && self.params.retarget_rounds > 0 {
+            outcome = self.retarget(net, outcome);
+        }
+        // Results: the fed-back half as answer, the driven half's reconstruction.
+        for k in 0..n {
+            x_out[k] = net.denormalise(k, if inverse { self.zhat[k] } else { self.z[k] });
+        }
+        for k in 0..m {
+            q_out[k] = net.denormalise(
+                n + k,
+                if inverse {
+                    self.z[n + k]
+                } else {
+                    self.zhat[n + k]
+                },
+            );
+        }
+        Ok(outcome)
+    }
+
+    /// IK retargeting ([`QueryParams::retarget_rounds`]): while the net's
+    /// own x̂ misses x* by more than `retarget_above`, drive the loop with
+    /// x_drive + (x* − x̂) from the posture reached, and keep the answer
+    /// whose x̂ is nearest x*. z holds the drive (normalised), ẑ the output.
+    fn retarget(&mut self, net: &Oarbf, first: QueryOutcome) -> QueryOutcome {
+        let (n, d) = (net.n, net.n + net.m);
+        let miss = |net: &Oarbf, zhat: &[f64], goal: &[f64]| -> f64 {
+            (0..n)
+                .map(|k| {
+                    let e = net.denormalise(k, zhat[k]) - net.denormalise(k, goal[k]);
+                    e * e
+                })
+                .sum::<f64>()
+                .sqrt()
+        };
+        self.goal.resize(d, 0.0);
+        self.best.resize(2 * d, 0.0);
+        self.goal[..n].copy_from_slice(&self.z[..n]);
+        let mut best_miss = miss(net, &self.zhat, &self.goal);
+        let mut best_outcome = QueryOutcome {
+            residual: best_miss,
+            ..first
+        };
+        self.best[..d].copy_from_slice(&self.z);
+        self.best[d..2 * d].copy_from_slice(&self.zhat);
+        let mut iterations = first.iterations;
+        for _ in 0..self.params.retarget_rounds {
+            if best_miss <= self.params.retarget_above {
+                break;
+            }
+            for k in 0..n {
+                self.z[k] += self.goal[k] - self.zhat[k];
+            }
+            net.partial_sums(&self.z, 0..n, &mut self.pre);
+            let o = self.iterate(net, (0, n), n..d, first);
+            iterations += o.iterations;
+            let m = miss(net, &self.zhat, &self.goal);
+            if m < best_miss {
+                best_miss = m;
+                best_outcome = QueryOutcome { residual: m, ..o };
+                self.best[..d].copy_from_slice(&self.z);
+                self.best[d..2 * d].copy_from_slice(&self.zhat);
+            }
+        }
+        self.z.copy_from_slice(&self.best[..d]);
+        self.zhat.copy_from_slice(&self.best[d..2 * d]);
+        self.z[..n].copy_from_slice(&self.goal[..n]);
+        QueryOutcome {
+            iterations,
+            ..best_outcome
+        }
+    }
+
+    /// The feedback loop proper: iterate from z until the driven half
+    /// `dr` is reproduced within E_th or the fed-back half stops moving.
+    fn iterate(
+        &mut self,
+        net: &Oarbf,
+        dr: (usize, usize),
+        rest: Range<usize>,
+        mut outcome: QueryOutcome,
+    ) -> QueryOutcome {
+        let d = net.n + net.m;
         for it in 1..=self.params.max_iterations {
             net.activations(&self.z, &mut self.h, rest.clone(), &self.pre);
             net.output(&self.h, &mut self.zhat);
@@ -952,21 +1060,7 @@ impl Query {
                 break;
             }
         }
-        // Results: the fed-back half as answer, the driven half's reconstruction.
-        for k in 0..n {
-            x_out[k] = net.denormalise(k, if inverse { self.zhat[k] } else { self.z[k] });
-        }
-        for k in 0..m {
-            q_out[k] = net.denormalise(
-                n + k,
-                if inverse {
-                    self.z[n + k]
-                } else {
-                    self.zhat[n + k]
-                },
-            );
-        }
-        Ok(outcome)
+        outcome
     }
 }
 
@@ -1261,6 +1355,83 @@ mod tests {
             query.ik(&n, &[target], &[-0.8], &mut qo, &mut xo).unwrap();
             assert!((qo[0] + target).abs() < 0.1, "B at {target}: {}", qo[0]);
         }
+    }
+
+    /// Retargeting: on a coarse net (units every 0.25 on q = 2x − 1, broad
+    /// kernels) the loop's fixed points miss x*; one more loop driven with
+    /// x* + (x* − x̂) brings the net's own x̂ nearer (never farther: the
+    /// better answer is kept) and the true error down. Above the threshold
+    /// nothing changes, to the bit.
+    #[test]
+    fn retargeting_brings_the_answer_nearer_the_goal() {
+        let mut n = Oarbf::new(&[[0.0, 1.0]], &[[-1.0, 1.0]], &[0.0], &[-1.0], 3.0, 0.5).unwrap();
+        for k in 1..=4 {
+            let x = k as f64 * 0.25;
+            n.add_unit(&[x], &[2.0 * x - 1.0]).unwrap();
+        }
+        for _ in 0..300 {
+            for k in 0..=20 {
+                let x = k as f64 * 0.05;
+                n.train(&[x], &[2.0 * x - 1.0], 1.0).unwrap();
+            }
+        }
+        let off = QueryParams {
+            retarget_rounds: 0,
+            ..QueryParams::default()
+        };
+        let on = QueryParams {
+            retarget_rounds: 1,
+            retarget_above: 1e-4,
+            ..QueryParams::default()
+        };
+        let never = QueryParams {
+            retarget_rounds: 1,
+            retarget_above: 10.0,
+            ..QueryParams::default()
+        };
+        let (mut a, mut b, mut c) = (
+            Query::new(off, 2, 8),
+            Query::new(on, 2, 8),
+            Query::new(never, 2, 8),
+        );
+        let (mut qa, mut xa, mut qb, mut xb, mut qc, mut xc) =
+            ([0.0], [0.0], [0.0], [0.0], [0.0], [0.0]);
+        let (mut err_off, mut err_on, mut worst_miss_off) = (0.0f64, 0.0f64, 0.0f64);
+        for k in 1..20 {
+            let x = k as f64 * 0.05;
+            let oa = a.ik(&n, &[x], &[0.0], &mut qa, &mut xa).unwrap();
+            let ob = b.ik(&n, &[x], &[0.0], &mut qb, &mut xb).unwrap();
+            c.ik(&n, &[x], &[0.0], &mut qc, &mut xc).unwrap();
+            assert_eq!(
+                (qa, xa),
+                (qc, xc),
+                "a threshold above every miss changed x = {x}"
+            );
+            let (miss_a, miss_b) = ((xa[0] - x).abs(), (xb[0] - x).abs());
+            assert!(
+                miss_b <= miss_a + 1e-12,
+                "x = {x}: miss {miss_b} > {miss_a}"
+            );
+            assert!(
+                (ob.residual - miss_b).abs() < 1e-9,
+                "x = {x}: {ob:?} vs {miss_b}"
+            );
+            if miss_a > 1e-4 {
+                assert!(ob.iterations > oa.iterations, "x = {x}: no second loop");
+            }
+            worst_miss_off = worst_miss_off.max(miss_a);
+            // True error: the map is x = (q + 1)/2.
+            err_off += ((qa[0] + 1.0) / 2.0 - x).powi(2);
+            err_on += ((qb[0] + 1.0) / 2.0 - x).powi(2);
+        }
+        assert!(
+            worst_miss_off > 0.01,
+            "the loop reached every goal: {worst_miss_off}"
+        );
+        assert!(
+            err_on < 0.5 * err_off,
+            "true error {err_on} vs {err_off} without"
+        );
     }
 
     #[test]

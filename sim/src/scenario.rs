@@ -53,6 +53,8 @@ struct OarbfSection {
     e_th: Option<f64>,
     fixed_point_tol: Option<f64>,
     seed_window: Option<f64>,
+    retarget_rounds: Option<usize>,
+    retarget_above: Option<f64>,
     max_iterations: Option<usize>,
 }
 
@@ -412,6 +414,12 @@ impl Scenario {
             if let Some(w) = o.seed_window {
                 query.seed_window = w;
             }
+            if let Some(r) = o.retarget_rounds {
+                query.retarget_rounds = r;
+            }
+            if let Some(a) = o.retarget_above {
+                query.retarget_above = a;
+            }
             if let Some(i) = o.max_iterations {
                 query.max_iterations = i;
             }
@@ -448,6 +456,12 @@ impl Scenario {
             }
             if query.max_iterations == 0 {
                 problems.push("oarbf.max_iterations = 0: must be >= 1".into());
+            }
+            if !(query.retarget_above >= 0.0 && query.retarget_above.is_finite()) {
+                problems.push(format!(
+                    "oarbf.retarget_above = {}: must be a finite number >= 0 metres",
+                    query.retarget_above
+                ));
             }
             oarbf = Some(OarbfConfig {
                 beta_x: o.beta_x,
