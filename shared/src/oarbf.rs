@@ -39,8 +39,9 @@ pub struct QueryParams {
     /// within 1 mm); the loop contracts about 10× per iteration there, so
     /// 10⁻⁴ leaves the answer ~10⁻⁵ of a range from the exact fixed point:
     /// on the 309-unit benchmark net (`sim/examples/oarbf_query.rs`) IK
-    /// RMSE 8.443 mm against 8.451 mm at 10⁻⁶ with the seeded start (4.346
-    /// against 4.348 mm from q_prev itself), 5.5 instead of 7.6 iterations.
+    /// RMSE 7.334 mm against 7.329 mm at 10⁻⁶ with the seeded start and
+    /// retargeting (8.443 / 8.451 mm without retargeting, 4.346 / 4.348 mm
+    /// from q_prev itself), 6.6 instead of 9.9 iterations.
     pub e_th: f64,
     pub fixed_point_tol: f64,
     pub max_iterations: usize,
