@@ -84,8 +84,37 @@ fn every_verb_against_a_running_daemon() {
     assert!(stderr(&o).contains("OARBF"), "{}", stderr(&o));
 
     // Demos: known, novel, outside the workspace (exit 1 with the reason).
-    let k = json(&prefix, &["demo", "0.0", "0.6675"]);
-    assert_eq!(k["verdict"], "known", "{k}");
+    // The known one: the training goal the learner reaches best right now.
+    // Its error is at most Q1 of the training errors, below E_thr = Q3 +
+    // 1.5·IQR, so it cannot be novel; any fixed goal can be (x_home was,
+    // once: 3.8 mm against an E_thr just below it), as novelty is relative
+    // to how well the training goals are learned at that moment.
+    let planar_fk = |q: &[Value]| {
+        let (mut a, mut x, mut y) = (0.0f64, 0.0, 0.0);
+        for v in q {
+            a += v.as_f64().unwrap();
+            x += 0.1 * a.cos();
+            y += 0.1 * a.sin();
+        }
+        (x, y)
+    };
+    let goals = json(&prefix, &["goals", "list"])["goals"].clone();
+    let (mut best, mut best_err) = (None, f64::INFINITY);
+    for g in goals.as_array().unwrap() {
+        let (gx, gy) = (g[0].as_f64().unwrap(), g[1].as_f64().unwrap());
+        let a = json(&prefix, &["ik", &gx.to_string(), &gy.to_string()]);
+        let (x, y) = planar_fk(a["q"].as_array().unwrap());
+        let e = (x - gx).hypot(y - gy);
+        if e < best_err {
+            (best, best_err) = (Some((gx, gy)), e);
+        }
+    }
+    let (gx, gy) = best.unwrap();
+    let k = json(&prefix, &["demo", &gx.to_string(), &gy.to_string()]);
+    assert_eq!(
+        k["verdict"], "known",
+        "{k} (goal ({gx}, {gy}), error {best_err} m)"
+    );
     let n = json(&prefix, &["demo", "0.95", "0.1"]);
     assert_eq!(n["verdict"], "novel", "{n}");
     assert!(n["nnd"].as_f64().unwrap() > 0.0);
