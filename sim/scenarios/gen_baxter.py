@@ -113,10 +113,11 @@ def two_solutions():
     here, see README). The net normalises x from the accepted workspace
     (1.5 x 2.2 x 2.1 m), in which the goal box (0.1 x 0.2 x 0.4 m) is small,
     so its task kernel must be sharp: beta_x = 160 and beta_q = 14 (a grid
-    over beta_x 10-640 and beta_q 4-34, README "two solutions"; with the
-    thesis's 5 every OARBF answer falls into the second branch, with 20 the
-    IK RMSE is ~18 mm). 15 epochs of 1000 samples per branch (thesis 5: there
-    our OARBF is at ~12 mm; with 30 the branches' answers mix)."""
+    over beta_x 10-640 and beta_q 4-34 before IK retargeting, README "two
+    solutions"; with the thesis's 5 every OARBF answer falls into the second
+    branch, with 20 the IK RMSE was ~18 mm). 15 epochs of 1000 samples per
+    branch (thesis 5: there our OARBF was at ~12 mm; with 30 the branches'
+    answers mix)."""
     xs, ys, zs = (0.60, 0.70), (0.20, 0.30, 0.40), (-0.05, 0.05, 0.15, 0.25, 0.35)
     train = grid(xs, ys, zs)
     rnd = random.Random(13)

@@ -714,6 +714,21 @@ eta = 0.2
             "{GOOD}\n[oarbf]\nbeta_x = 5.0\nseed_window = -1.0\n"
         ));
         assert!(e.contains("oarbf.seed_window = -1: must be"), "{e}");
+        let e = problems(&format!(
+            "{GOOD}\n[oarbf]\nbeta_x = 5.0\nretarget_above = -0.001\n"
+        ));
+        assert!(e.contains("oarbf.retarget_above = -0.001: must be"), "{e}");
+        let q = Scenario::parse(
+            &format!(
+                "{GOOD}\n[oarbf]\nbeta_x = 5.0\nretarget_rounds = 0\nretarget_above = 0.002\n"
+            ),
+            "t",
+        )
+        .unwrap()
+        .oarbf
+        .unwrap()
+        .query;
+        assert_eq!((q.retarget_rounds, q.retarget_above), (0, 0.002));
         let e = problems(&GOOD.replace("eta = 0.2", "window = 3\nsignal = \"best\""));
         assert!(
             e.contains("learning.window = 3") && e.contains("learning.signal = \"best\""),

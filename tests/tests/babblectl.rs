@@ -86,7 +86,8 @@ fn every_verb_against_a_running_daemon() {
     // Demos: known, novel, outside the workspace (exit 1 with the reason).
     // The known one: the training goal the learner reaches best right now.
     // Its error is at most Q1 of the training errors, below E_thr = Q3 +
-    // 1.5·IQR, so it cannot be novel; any fixed goal can be (x_home was,
+    // 1.5·IQR (the learner goes on learning between these queries and the
+    // demo, but not by that much); any fixed goal can be novel (x_home was,
     // once: 3.8 mm against an E_thr just below it), as novelty is relative
     // to how well the training goals are learned at that moment.
     let planar_fk = |q: &[Value]| {
