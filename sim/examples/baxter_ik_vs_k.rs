@@ -1,7 +1,7 @@
 //! Baxter's left arm: babble's learned IK (the LLM's Ĝ(x), what babbled
 //! serves) against the `k` crate's numeric Jacobian IK on the same chain
 //! (`sim/robots/baxter_left_arm.urdf`, the URDF the JSON chain was taken
-//! from), both in process, on the test goals of baxter-interest-eta0.5.
+//! from), both in process, on the test goals of baxter-interest.
 //!
 //! Accuracy: distance between the goal and the true forward kinematics
 //! (babble-sim's, tested against the chain's check values) of the answer.
@@ -44,7 +44,7 @@ fn print(r: &Row) {
 fn main() {
     let path = std::env::args()
         .nth(1)
-        .unwrap_or_else(|| "sim/scenarios/baxter-interest-eta0.5.toml".into());
+        .unwrap_or_else(|| "sim/scenarios/baxter-interest.toml".into());
     let sc = Scenario::load(std::path::Path::new(&path)).expect("scenario");
     let goals = &sc.test;
     let mut x = [0.0; 3];

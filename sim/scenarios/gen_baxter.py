@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Writes the Baxter scenarios baxter-interest.toml (thesis 3.6) and
 baxter-demo.toml (thesis 4.5) for the simulated left arm, each also as
-*-eta0.5.toml with the LLM learning rate raised from the thesis's 0.0725.
+*-literal.toml with the first reading of the thesis's parameters (below).
 
 The thesis gives the parameters (eta 0.0725, sigma 0.0452, r 0.0869,
 lambda 0.5, alpha 4, beta_x 5, 1000 samples per epoch, 5 mm repeatability,
@@ -17,24 +17,33 @@ goals on a 10 cm grid) but not the grid's placement; chosen here and kept:
   {0.25, 0.35, 0.45}, z in {-0.15 .. 0.35}; demonstrated goals after 4 epochs:
   one inside the grid, one 15 cm and one 28 cm outside it (beyond y = 0.45).
 - Observation noise: 2.9 mm std per coordinate, i.e. 5 mm RMS in 3-D.
-- Intermediate targets: N = ceil(distance / 2 cm) per goal (SPEC 3.2 choice).
+- Learning rate: the thesis's eta = 0.0725 scales the gradient of its
+  Appendix .1 Eq. (5), E = w ||q - q_hat||^2 (no 1/2), which is twice our
+  step (shared/src/llm.rs uses the 1/2), so it is eta = 0.145 here.
+- Not given by the thesis, chosen on seed 1 (20 runs, README "Baxter") and
+  checked on seeds 2-5: kappa = 0.3 (noise random-walk step), 3 OEMR passes
+  over each epoch's samples, N = ceil(distance / 4 cm) intermediate targets.
+- *-literal.toml: eta = 0.0725 in our convention, kappa = 1, one OEMR pass,
+  N = ceil(distance / 2 cm) -- the first reading, which learns far slower
+  than the thesis reports (README "Baxter").
 """
 import random
 
 HOME = [-0.17, -0.25, -0.12, 0.93, -0.71, 1.72, 0.61]
 
 LEARNING = """[learning]
-eta = 0.0725                     # LLM learning rate (thesis 3.6)
+eta = 0.145                      # thesis 3.6: 0.0725 on its Eq. (5) without the 1/2 (docstring)
 sigma = 0.0452                   # exploratory noise std (rad; rad/m for the linear part)
-kappa = 1.0                      # noise random-walk step, sigma_delta = kappa * sigma
+kappa = 0.3                      # noise random-walk step, sigma_delta = kappa * sigma (not in the thesis)
 radius = 0.0869                  # LLM radius r (m)
 lambda = 0.5                     # interest weighting, Eq. 3.3
 alpha = 4.0                      # probabilistic intrinsic importance, Eq. 4.14
 window = 4                       # forgetting-factor window n, Eq. 3.2
 steps_per_goal = 5               # unused: step_length sets N per goal
-step_length = 0.02               # N = ceil(distance / 2 cm) intermediate targets
+step_length = 0.04               # N = ceil(distance / 4 cm) intermediate targets (not in the thesis)
 samples_per_epoch = 1000         # L (thesis: 1000 on Baxter)
 replay = true                    # OEMR (thesis 3.5)
+replay_passes = 3                # OEMR passes over the epoch's samples (not in the thesis)
 trial_error = "performance"      # E(g) after a trial: noise-free re-execution of G(g)
 w_eff_max = 1.0                  # cap on w_eff, as the reference implementation pygb
 signal = "{signal}"
@@ -163,13 +172,20 @@ if __name__ == "__main__":
     for name, text in (("baxter-interest", interest()), ("baxter-demo", demo())):
         with open(os.path.join(here, name + ".toml"), "w") as f:
             f.write(text)
-        # The same with eta = 0.5: with the thesis's 0.0725 our LLM learns
-        # far slower than the thesis reports (README "Baxter").
-        fast = text.replace('name = "' + name + '"', 'name = "' + name + '-eta0.5"').replace(
-            "eta = 0.0725                     # LLM learning rate (thesis 3.6)",
-            "eta = 0.5                        # LLM learning rate (thesis: 0.0725; see README)")
-        assert fast != text
-        with open(os.path.join(here, name + "-eta0.5.toml"), "w") as f:
-            f.write(fast)
+        # The first, literal reading (docstring): far slower than the thesis.
+        literal = text.replace('name = "' + name + '"', 'name = "' + name + '-literal"')
+        for chosen, first in (
+            ("eta = 0.145                      # thesis 3.6: 0.0725 on its Eq. (5) without the 1/2 (docstring)",
+             "eta = 0.0725                     # thesis 3.6, read as our step's rate (gen_baxter.py)"),
+            ("kappa = 0.3                      # noise random-walk step, sigma_delta = kappa * sigma (not in the thesis)",
+             "kappa = 1.0                      # noise random-walk step, sigma_delta = kappa * sigma"),
+            ("step_length = 0.04               # N = ceil(distance / 4 cm) intermediate targets (not in the thesis)",
+             "step_length = 0.02               # N = ceil(distance / 2 cm) intermediate targets"),
+            ("replay_passes = 3                # OEMR passes over the epoch's samples (not in the thesis)\n", ""),
+        ):
+            assert literal.count(chosen) == 1, chosen
+            literal = literal.replace(chosen, first)
+        with open(os.path.join(here, name + "-literal.toml"), "w") as f:
+            f.write(literal)
     with open(os.path.join(here, "baxter-two-solutions.toml"), "w") as f:
         f.write(two_solutions())

@@ -384,12 +384,12 @@ fn oarbf_branches_share_one_network() {
 /// Baxter's left arm in the sim (thesis 3.6): the scenario loads (FK from
 /// the published chain, every goal reachable), the runner learns it, and
 /// the error falls from tens of millimetres to a few within 4 epochs of
-/// 1000 samples (with eta = 0.5; README "Baxter" has the thesis's 0.0725).
+/// 1000 samples.
 #[test]
 fn baxter_learns_to_reach_in_the_sim() {
     let dir = TempDir::new("baxter");
     let (table, r) = experiment(
-        "sim/scenarios/baxter-interest-eta0.5.toml",
+        "sim/scenarios/baxter-interest.toml",
         "interest",
         "2",
         "4",
@@ -403,7 +403,12 @@ fn baxter_learns_to_reach_in_the_sim() {
     let (first, last) = (curve[0].as_f64().unwrap(), curve[3].as_f64().unwrap());
     assert!(first > 0.02 && last < 0.01, "{first} -> {last} m");
     // The demonstration and two-solution scenarios load (goals reachable).
-    for sc in ["baxter-demo", "baxter-two-solutions"] {
+    for sc in [
+        "baxter-demo",
+        "baxter-two-solutions",
+        "baxter-interest-literal",
+        "baxter-demo-literal",
+    ] {
         let out = sim(&["check", "--scenario", &format!("sim/scenarios/{sc}.toml")]);
         assert!(
             out.status.success(),
