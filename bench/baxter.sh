@@ -28,15 +28,18 @@ for sc in baxter-interest baxter-demo; do
     rm -f "$tmp"
   done
 done
-./target/release/babble-sim experiment --scenario sim/scenarios/baxter-two-solutions.toml --runs 20 \
-  --quiet --json bench/results/baxter-two-solutions.json | tee bench/results/baxter-two-solutions.txt
-# The two-solutions spreads and epochs were chosen on seed 1 (README): the
-# same scenario with other seeds, as a check out of that sample.
-for s in 2 3 4 5; do
-  tmp=$(mktemp --suffix .toml)
-  sed "s/^seed = 1$/seed = $s/" sim/scenarios/baxter-two-solutions.toml > "$tmp"
-  grep -q "^seed = $s$" "$tmp"
-  ./target/release/babble-sim experiment --scenario "$tmp" --runs 20 --quiet \
-    --json "bench/results/baxter-two-solutions-seed$s.json" | tee "bench/results/baxter-two-solutions-seed$s.txt"
-  rm -f "$tmp"
+# baxter-two-solutions: spreads and epochs chosen on seed 1 (README); -interest:
+# the thesis's schedule (interest + OEMR, 5 + 5 epochs). Seeds 2-5 as a check
+# out of that sample.
+for sc in baxter-two-solutions baxter-two-solutions-interest; do
+  ./target/release/babble-sim experiment --scenario "sim/scenarios/$sc.toml" --runs 20 \
+    --quiet --json "bench/results/$sc.json" | tee "bench/results/$sc.txt"
+  for s in 2 3 4 5; do
+    tmp=$(mktemp --suffix .toml)
+    sed "s/^seed = 1$/seed = $s/" "sim/scenarios/$sc.toml" > "$tmp"
+    grep -q "^seed = $s$" "$tmp"
+    ./target/release/babble-sim experiment --scenario "$tmp" --runs 20 --quiet \
+      --json "bench/results/$sc-seed$s.json" | tee "bench/results/$sc-seed$s.txt"
+    rm -f "$tmp"
+  done
 done

@@ -189,3 +189,21 @@ if __name__ == "__main__":
             f.write(literal)
     with open(os.path.join(here, "baxter-two-solutions.toml"), "w") as f:
         f.write(two_solutions())
+    # Thesis 5.6's own schedule: interest-driven with OEMR, 5 + 5 epochs, and
+    # the learning values of baxter-interest (eta, kappa, passes, step).
+    sched = two_solutions().replace('name = "baxter-two-solutions"', 'name = "baxter-two-solutions-interest"')
+    for ours, thesis in (
+        ('signal = "random"                # original Goal Babbling (thesis 5)',
+         'signal = "interest"              # thesis 5.6: interest-driven, with OEMR'),
+        ("eta = 0.5                        # shared by the LLM and the OARBF (thesis 0.0725; see README)",
+         "eta = 0.145                      # shared by the LLM and the OARBF: the thesis's 0.0725 as in baxter-interest"),
+        ("kappa = 1.0\n", "kappa = 0.3\n"),
+        ("step_length = 0.02\n", "step_length = 0.04\n"),
+        ("replay = false\n", "replay = true\nreplay_passes = 3\n"),
+        ("epochs = 15\n", "epochs = 5\n"),
+    ):
+        n = 2 if ours == "epochs = 15\n" else 1
+        assert sched.count(ours) == n, ours
+        sched = sched.replace(ours, thesis)
+    with open(os.path.join(here, "baxter-two-solutions-interest.toml"), "w") as f:
+        f.write(sched)

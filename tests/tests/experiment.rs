@@ -408,6 +408,7 @@ fn baxter_learns_to_reach_in_the_sim() {
         "baxter-two-solutions",
         "baxter-interest-literal",
         "baxter-demo-literal",
+        "baxter-two-solutions-interest",
     ] {
         let out = sim(&["check", "--scenario", &format!("sim/scenarios/{sc}.toml")]);
         assert!(
