@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Writes the Baxter scenarios baxter-interest.toml (thesis 3.6) and
 baxter-demo.toml (thesis 4.5) for the simulated left arm, each also as
-*-literal.toml with the first reading of the thesis's parameters (below).
+*-literal.toml with the first reading of the thesis's parameters (below),
+and baxter-two-solutions.toml / -interest.toml (thesis 5.6, two_solutions()).
 
 The thesis gives the parameters (eta 0.0725, sigma 0.0452, r 0.0869,
 lambda 0.5, alpha 4, beta_x 5, 1000 samples per epoch, 5 mm repeatability,
