@@ -275,7 +275,10 @@ impl Daemon {
     /// called when the robot goes silent. (iceoryx2 does the same for every
     /// new node at start-up.)
     pub fn cleanup_dead_peers(&self) {
-        let s = self.node.try_cleanup_dead_nodes();
+        let Some(s) = babble::protocol::repair::cleanup_dead_nodes(&self.node) else {
+            tracing::info!("dead-node cleanup postponed: a peer may be creating a service");
+            return;
+        };
         if s.cleanups > 0 || s.failed_cleanups > 0 {
             tracing::info!(
                 cleaned = s.cleanups,

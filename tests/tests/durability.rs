@@ -253,6 +253,132 @@ fn kill_9_during_service_creation_never_blocks_the_next_start() {
     assert!(left.is_empty(), "node files of the killed runs: {left:?}");
 }
 
+/// The shared-memory object holding a service's dynamic config: iceoryx2
+/// 0.10 names it `<prefix><hash>_<id>.dynamic` with id = (unique_value <<
+/// 64) | payload_value of the static config's `unique_service_id`.
+fn dynamic_config_of(static_config: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(static_config).unwrap();
+    let field = |key: &str| -> u128 {
+        text.lines()
+            .find_map(|l| {
+                l.strip_prefix(key)?
+                    .trim()
+                    .strip_prefix('=')?
+                    .trim()
+                    .parse()
+                    .ok()
+            })
+            .unwrap_or_else(|| panic!("no {key} in {}:\n{text}", static_config.display()))
+    };
+    let id = (field("unique_value") << 64) | field("payload_value");
+    let suffix = format!("_{id}.dynamic");
+    std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.to_string_lossy().ends_with(&suffix))
+        .unwrap_or_else(|| panic!("no /dev/shm/*{suffix} for {}", static_config.display()))
+}
+
+/// A process killed between creating a shared-memory object and sizing it
+/// leaves it with size 0, and iceoryx2 0.10 waits forever to open such an
+/// object; the dead-node cleanup of every later node creation opens it, so
+/// (seen once in the kill -9 test of solution branches) the next babbled
+/// hung in start-up for good. Reproduced deterministically: a sim is
+/// killed once it serves, and its state service's dynamic config is cut
+/// back to what a creator killed at that moment leaves (size 0,
+/// write-only). The next program that creates a node (babblectl) must
+/// answer, and the object must be gone.
+#[test]
+fn a_zero_size_object_left_by_a_killed_creator_never_hangs_the_next_start() {
+    use std::os::unix::fs::PermissionsExt;
+    let _one = one_at_a_time();
+    let dir = TempDir::new("kill9-unsized");
+    let prefix = unique_prefix("dur-unsized");
+    let log = dir.path().join("sim.log");
+    let mut s = sim(SCENARIO, &prefix, &log);
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while !std::fs::read_to_string(&log)
+        .unwrap_or_default()
+        .contains("babble-sim serving")
+    {
+        assert!(Instant::now() < deadline, "the sim did not come up");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    s.0.kill().unwrap();
+    s.0.wait().unwrap();
+    let killed = s.0.id();
+    let state = {
+        use babble::protocol::{repair::static_config_path, services as sv};
+        use iceoryx2::prelude::{ipc, MessagingPattern};
+        static_config_path::<ipc::Service>(
+            iceoryx2::config::Config::global_config(),
+            &sv::name(&prefix, sv::STATE).unwrap(),
+            MessagingPattern::PublishSubscribe,
+        )
+    };
+    let shm = dynamic_config_of(&state);
+    std::fs::File::options()
+        .write(true)
+        .open(&shm)
+        .unwrap()
+        .set_len(0)
+        .unwrap();
+    std::fs::set_permissions(&shm, std::fs::Permissions::from_mode(0o200)).unwrap();
+
+    let t0 = Instant::now();
+    let mut ctl = Command::new(bin("babblectl", "babblectl"))
+        .args(["--prefix", &prefix, "status"])
+        .current_dir(workspace())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    while ctl.try_wait().unwrap().is_none() && t0.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let hung = ctl.try_wait().unwrap().is_none();
+    if hung {
+        ctl.kill().unwrap();
+    }
+    let out = ctl.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    // Clean up before asserting, so a failure leaves nothing behind.
+    let _ = std::fs::remove_file(&shm);
+    let left = remove_node_leftovers_of(&[killed]);
+    assert!(
+        !hung,
+        "babblectl hung for 30 s on a zero-size object:\n{err}"
+    );
+    assert!(
+        err.contains("no babbled answers"),
+        "babblectl did not get as far as asking: {:?} {err}",
+        out.status
+    );
+    assert!(!shm.exists(), "{} is still there", shm.display());
+    assert!(left.is_empty(), "node files of the killed sim: {left:?}");
+    // The service whose dynamic config went is usable again: a new sim on
+    // the same prefix serves.
+    let log2 = dir.path().join("sim2.log");
+    let s2 = sim(SCENARIO, &prefix, &log2);
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let up = loop {
+        let text = std::fs::read_to_string(&log2).unwrap_or_default();
+        if text.contains("babble-sim serving") {
+            break true;
+        }
+        if Instant::now() > deadline {
+            break false;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    stop_sim(s2, &log2);
+    let text = std::fs::read_to_string(&log2).unwrap();
+    assert!(up, "a new sim on the prefix did not come up:\n{text}");
+    let services = static_configs(&prefix);
+    assert!(services.is_empty(), "services left: {services:?}");
+}
+
 /// Returns the killed runs' logs, concatenated.
 fn kill_9_at_20_random_moments(sc: &str, epochs: u64, tag: &str) -> String {
     let dir = TempDir::new(tag);

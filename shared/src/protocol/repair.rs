@@ -16,11 +16,107 @@
 //! it: every process that creates or opens a service first creates its
 //! tag, so a service no live node has tagged is used by nobody.
 
-use iceoryx2::node::NodeView;
+use iceoryx2::node::{CleanupState, NodeView};
 use iceoryx2::prelude::*;
 use iceoryx2::service::service_hash::ServiceHash;
 use std::os::unix::fs::PermissionsExt;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, SystemTime};
+
+/// Where POSIX shared memory lives on Linux (iceoryx2's `shm_open` names).
+const SHM_DIR: &str = "/dev/shm";
+
+/// Age from which a zero-size iceoryx2 shared-memory object counts as left
+/// by a killed creator: a live creator sizes it right after creating it
+/// (two consecutive system calls).
+pub const UNSIZED_GRACE: Duration = Duration::from_secs(1);
+
+/// What [`remove_unsized_shared_memory`] found.
+#[derive(Debug, Default, Clone, PartialEq, Eq)]
+pub struct Unsized {
+    /// Zero-size objects older than [`UNSIZED_GRACE`], removed.
+    pub removed: Vec<PathBuf>,
+    /// Zero-size objects still younger than that, left alone.
+    pub young: usize,
+}
+
+/// iceoryx2 0.10 creates a shared-memory object (a service's dynamic
+/// config, for one) and sizes it in a second step. A process killed in
+/// between leaves it with size 0, and opening it then waits forever
+/// (iceoryx2-cal's `open_impl` retries `MappingSizeIsZero` without its
+/// timeout). The dead-node cleanup that every `NodeBuilder::create()` runs
+/// opens the dynamic config of each service the dead node had tagged, so
+/// one such object makes every later node creation hang (seen in the kill -9
+/// durability test: a restarted babbled hung in start-up for good). A
+/// zero-size object can never be opened, so removing it loses nothing.
+///
+/// Removes the zero-size objects with iceoryx2's prefix that are older than
+/// [`UNSIZED_GRACE`]. With `wait`, younger ones are waited for (they are
+/// sized within microseconds if their creator lives) and looked at again.
+pub fn remove_unsized_shared_memory(config: &Config, wait: bool) -> Unsized {
+    let prefix = config.global.prefix.to_string();
+    let mut out = Unsized::default();
+    for _ in 0..3 {
+        let (removed, youngest) = remove_unsized_in(Path::new(SHM_DIR), &prefix, UNSIZED_GRACE);
+        out.removed.extend(removed);
+        out.young = youngest.len();
+        match youngest.into_iter().min() {
+            Some(left) if wait => std::thread::sleep(left + Duration::from_millis(20)),
+            _ => break,
+        }
+    }
+    out
+}
+
+/// One pass over `dir`: removes zero-size `prefix*` files older than
+/// `grace`; returns them and, for the younger ones, how long until they
+/// reach it.
+fn remove_unsized_in(dir: &Path, prefix: &str, grace: Duration) -> (Vec<PathBuf>, Vec<Duration>) {
+    let (mut removed, mut young) = (Vec::new(), Vec::new());
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return (removed, young);
+    };
+    let now = SystemTime::now();
+    for e in entries.flatten() {
+        if !e.file_name().to_string_lossy().starts_with(prefix) {
+            continue;
+        }
+        let Ok(meta) = e.metadata() else { continue };
+        if !meta.is_file() || meta.len() != 0 {
+            continue;
+        }
+        let age = meta
+            .modified()
+            .ok()
+            .and_then(|m| now.duration_since(m).ok())
+            .unwrap_or(Duration::ZERO);
+        if age < grace {
+            young.push(grace - age);
+        } else if std::fs::remove_file(e.path()).is_ok() {
+            removed.push(e.path());
+        }
+    }
+    (removed, young)
+}
+
+/// iceoryx2's dead-node cleanup, after [`remove_unsized_shared_memory`]
+/// (without waiting); `None` when a young zero-size object is left, which
+/// the cleanup could hang on: try again later.
+pub fn cleanup_dead_nodes<S: Service>(node: &Node<S>) -> Option<CleanupState> {
+    let u = remove_unsized_shared_memory(node.config(), false);
+    log_unsized(&u);
+    (u.young == 0).then(|| node.try_cleanup_dead_nodes())
+}
+
+/// Logs what [`remove_unsized_shared_memory`] removed.
+pub fn log_unsized(u: &Unsized) {
+    for p in &u.removed {
+        tracing::warn!(
+            file = %p.display(),
+            "removed a zero-size IPC shared-memory object that a killed process left (it hangs iceoryx2)"
+        );
+    }
+}
 
 /// What [`repair`] found and did.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -69,7 +165,7 @@ pub fn repair<S: Service>(
     name: &ServiceName,
     pattern: MessagingPattern,
 ) -> Result<Repair, String> {
-    let _ = node.try_cleanup_dead_nodes();
+    let _ = cleanup_dead_nodes(node);
     let config = node.config();
     let file = static_config_path::<S>(config, name, pattern);
     let meta = match std::fs::metadata(&file) {
@@ -153,6 +249,32 @@ mod tests {
         std::fs::write(&f, b"service_hash = \"half\"\n").unwrap();
         std::fs::set_permissions(&f, std::fs::Permissions::from_mode(0o600)).unwrap();
         f
+    }
+
+    /// Only zero-size files with the prefix go, and only once older than
+    /// the grace period; the young ones are reported with the time left.
+    #[test]
+    fn zero_size_objects_with_the_prefix_are_removed_once_old_enough() {
+        let dir = std::env::temp_dir().join(format!("babble-unit-unsized-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let write = |name: &str, bytes: &[u8]| {
+            let p = dir.join(name);
+            std::fs::write(&p, bytes).unwrap();
+            p
+        };
+        let empty = write("iox2_a_1.dynamic", b"");
+        let sized = write("iox2_b_2.dynamic", b"data");
+        let other = write("other_c_3.dynamic", b"");
+        let (removed, young) = remove_unsized_in(&dir, "iox2_", Duration::from_secs(3600));
+        assert!(removed.is_empty());
+        assert_eq!(young.len(), 1);
+        assert!(young[0] > Duration::from_secs(3590) && young[0] <= Duration::from_secs(3600));
+        assert!(empty.exists());
+        let (removed, young) = remove_unsized_in(&dir, "iox2_", Duration::ZERO);
+        assert_eq!(removed, vec![empty.clone()]);
+        assert!(young.is_empty());
+        assert!(!empty.exists() && sized.exists() && other.exists());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
