@@ -280,6 +280,21 @@ fn dynamic_config_of(static_config: &Path) -> PathBuf {
         .unwrap_or_else(|| panic!("no /dev/shm/*{suffix} for {}", static_config.display()))
 }
 
+/// Whether the sim logging to `log` says it serves within 30 s.
+fn serves_within_30_s(log: &Path) -> bool {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        let text = std::fs::read_to_string(log).unwrap_or_default();
+        if text.contains("babble-sim serving") {
+            return true;
+        }
+        if Instant::now() > deadline {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
 /// A process killed between creating a shared-memory object and sizing it
 /// leaves it with size 0, and iceoryx2 0.10 waits forever to open such an
 /// object; the dead-node cleanup of every later node creation opens it, so
@@ -297,14 +312,7 @@ fn a_zero_size_object_left_by_a_killed_creator_never_hangs_the_next_start() {
     let prefix = unique_prefix("dur-unsized");
     let log = dir.path().join("sim.log");
     let mut s = sim(SCENARIO, &prefix, &log);
-    let deadline = Instant::now() + Duration::from_secs(30);
-    while !std::fs::read_to_string(&log)
-        .unwrap_or_default()
-        .contains("babble-sim serving")
-    {
-        assert!(Instant::now() < deadline, "the sim did not come up");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    assert!(serves_within_30_s(&log), "the sim did not come up");
     s.0.kill().unwrap();
     s.0.wait().unwrap();
     let killed = s.0.id();
@@ -361,17 +369,7 @@ fn a_zero_size_object_left_by_a_killed_creator_never_hangs_the_next_start() {
     // the same prefix serves.
     let log2 = dir.path().join("sim2.log");
     let s2 = sim(SCENARIO, &prefix, &log2);
-    let deadline = Instant::now() + Duration::from_secs(30);
-    let up = loop {
-        let text = std::fs::read_to_string(&log2).unwrap_or_default();
-        if text.contains("babble-sim serving") {
-            break true;
-        }
-        if Instant::now() > deadline {
-            break false;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let up = serves_within_30_s(&log2);
     stop_sim(s2, &log2);
     let text = std::fs::read_to_string(&log2).unwrap();
     assert!(up, "a new sim on the prefix did not come up:\n{text}");
