@@ -311,6 +311,9 @@ pub struct DemoSummary {
     /// Runs in which the goal was rejected (outside the workspace).
     pub rejected_runs: usize,
     pub novel_runs: usize,
+    /// Runs in which the goal was novel and its final error is at most that
+    /// run's E_thr (the threshold frozen at the demo epoch).
+    pub novel_learned_runs: usize,
     /// Mean over all runs (ND < 0 and NND = 0 for a known goal).
     pub nd_mean: f64,
     pub nnd_mean: f64,
@@ -363,6 +366,7 @@ pub struct DemoReport {
 /// One run, for looking into the means.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunSummary {
+    pub e_thr_m: f64,
     pub entered_extrinsic: bool,
     pub extrinsic_epochs: u64,
     pub switch_backs: u32,
@@ -469,6 +473,10 @@ pub fn run_demo_experiment(
                     .filter(|r| r.demos[d].rejected.is_some())
                     .count(),
                 novel_runs: results.iter().filter(|r| r.demos[d].novel).count(),
+                novel_learned_runs: results
+                    .iter()
+                    .filter(|r| r.demos[d].novel && r.demos[d].final_error_m <= r.e_thr_m)
+                    .count(),
                 nd_mean: col(&|r| r.demos[d].nd),
                 nnd_mean: col(&|r| r.demos[d].nnd),
                 first_error_mean_m: col(&|r| r.demos[d].first_error_m),
@@ -514,6 +522,7 @@ pub fn run_demo_experiment(
         per_run: results
             .iter()
             .map(|r| RunSummary {
+                e_thr_m: r.e_thr_m,
                 entered_extrinsic: r.entered_extrinsic,
                 extrinsic_epochs: r.extrinsic.epochs,
                 switch_backs: r.switch_backs,
@@ -570,14 +579,22 @@ pub fn format_demo_report(r: &DemoReport) -> String {
         r.extrinsic_runs, r.runs, r.extrinsic_epochs_mean, r.switch_backs, r.switch_back_runs, r.abandoned_runs
     );
     s += &format!(
-        "\n{:<18} {:>6} {:>9} {:>7} {:>11} {:>11} {:>11}\n",
-        "demo goal [m]", "novel", "ND [IQR]", "NND", "first [mm]", "final [mm]", "ablat. [mm]"
+        "\n{:<18} {:>6} {:>8} {:>9} {:>7} {:>11} {:>11} {:>11}\n",
+        "demo goal [m]",
+        "novel",
+        "learned",
+        "ND [IQR]",
+        "NND",
+        "first [mm]",
+        "final [mm]",
+        "ablat. [mm]"
     );
     for d in &r.demos {
         s += &format!(
-            "{:<18} {:>6} {:>9.1} {:>7.2} {:>11.2} {:>11.2} {:>11.2}{}\n",
+            "{:<18} {:>6} {:>8} {:>9.1} {:>7.2} {:>11.2} {:>11.2} {:>11.2}{}\n",
             format!("{:?}", d.goal),
             format!("{}/{}", d.novel_runs, r.runs),
+            format!("{}/{}", d.novel_learned_runs, d.novel_runs),
             d.nd_mean,
             d.nnd_mean,
             mm(d.first_error_mean_m),

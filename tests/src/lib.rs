@@ -340,15 +340,36 @@ pub fn stop_sim(sim: Proc, log: &Path) -> SimCounts {
     }
 }
 
+/// The entries of iceoryx2's node directory whose node id carries one of
+/// `pids` (iceoryx2 0.10's id layout, `node_leftovers::pid_of`), with
+/// that id.
+pub fn node_entries_of(pids: &[u32]) -> Vec<(u128, PathBuf)> {
+    use babble::protocol::node_leftovers::{id_of, pid_of};
+    let g = &iceoryx2::config::Config::global_config().global;
+    let dir = PathBuf::from(g.root_path().to_string()).join(g.node.directory.to_string());
+    let prefix = g.prefix.to_string();
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        return Vec::new();
+    };
+    entries
+        .flatten()
+        .filter_map(|e| {
+            let id = id_of(&e.file_name().to_string_lossy(), &prefix)?;
+            pids.contains(&pid_of(id)).then(|| (id, e.path()))
+        })
+        .collect()
+}
+
 /// Removes what the children `pids` (killed with SIGKILL and reaped by the
 /// test) left in iceoryx2's node directory, and returns what could not be
 /// removed. iceoryx2 0.10's own dead-node cleanup (run by every new node)
 /// handles a node killed while it ran, but not one killed while it was
 /// being created: with its monitor but no details file it is listed as
 /// dead and its removal fails; with a details file but no monitor it is
-/// not listed at all. Only entries whose node id carries one of `pids`
-/// (iceoryx2 0.10's id layout: seconds, nanoseconds, pid, counter as u32s
-/// from the low end) are touched, so parallel tests keep theirs.
+/// not listed at all (every babble program removes those itself once they
+/// are a second old: `babble::protocol::node_leftovers`). Only entries
+/// whose node id carries one of `pids` are touched, so parallel tests keep
+/// theirs.
 pub fn remove_node_leftovers_of(pids: &[u32]) -> Vec<PathBuf> {
     use iceoryx2::node::NodeView;
     use iceoryx2::prelude::*;
@@ -367,29 +388,11 @@ pub fn remove_node_leftovers_of(pids: &[u32]) -> Vec<PathBuf> {
         }
         CallbackProgression::Continue
     });
-    let g = &config.global;
-    let dir = PathBuf::from(g.root_path().to_string()).join(g.node.directory.to_string());
-    let prefix = g.prefix.to_string();
-    let Ok(entries) = std::fs::read_dir(&dir) else {
-        return Vec::new();
-    };
     let mut left = Vec::new();
-    for e in entries.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        // `<id>` (the node's directory) or `<prefix><id>.node_monitor…`.
-        let digits: String = name
-            .strip_prefix(&prefix)
-            .unwrap_or(&name)
-            .chars()
-            .take_while(|c| c.is_ascii_digit())
-            .collect();
-        let Ok(id) = digits.parse::<u128>() else {
-            continue;
-        };
-        if !pids.contains(&((id >> 64) as u32)) || alive.contains(&id) {
+    for (id, path) in node_entries_of(pids) {
+        if alive.contains(&id) {
             continue;
         }
-        let path = e.path();
         let r = if path.is_dir() {
             std::fs::remove_dir_all(&path)
         } else {

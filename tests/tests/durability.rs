@@ -7,7 +7,8 @@
 //! weights, goals, error statistics, interest, strategy, random streams).
 
 use babble_tests::{
-    bin, log_field, remove_node_leftovers_of, stop_sim, unique_prefix, workspace, Proc, TempDir,
+    bin, log_field, node_entries_of, remove_node_leftovers_of, stop_sim, unique_prefix, workspace,
+    Proc, TempDir,
 };
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -571,4 +572,77 @@ fn damaged_snapshots_and_logs_fall_back_or_stop_with_the_file_named() {
         .collect();
     assert_eq!(before.len(), after.len());
     drop(s);
+}
+
+/// A process killed while iceoryx2 creates its node leaves node files that
+/// iceoryx2 0.10 never removes (a monitor not yet finalized, a directory
+/// without details, …; under systemd one set per killed start). babblectl
+/// is killed at random moments of its start-up until some kills have left
+/// such files; the next babble program must remove them (once they are
+/// `NODE_GRACE` old) and leave every other node alone.
+#[test]
+fn node_files_of_processes_killed_during_start_up_are_removed_by_the_next_start() {
+    use babble::protocol::node_leftovers::NODE_GRACE;
+    let _one = one_at_a_time();
+    let prefix = unique_prefix("dur-nodes");
+    let ctl = || {
+        let mut c = Command::new(bin("babblectl", "babblectl"));
+        c.args(["--prefix", &prefix, "status"])
+            .current_dir(workspace())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped());
+        c
+    };
+    let mut rng = Lcg(0x0de5_2026);
+    let (mut killed, mut leaving) = (Vec::new(), 0);
+    let mut hi_us = 8_000;
+    for i in 0..400 {
+        let mut child = ctl().spawn().unwrap();
+        std::thread::sleep(Duration::from_micros(rng.next_ms(0, hi_us)));
+        child.kill().unwrap(); // SIGKILL (or a no-op on a run that ended)
+        child.wait().unwrap();
+        killed.push(child.id());
+        if !node_entries_of(&[child.id()]).is_empty() {
+            leaving += 1;
+        }
+        if leaving >= 10 {
+            break;
+        }
+        // A slower machine: move the kills later.
+        if i % 50 == 49 {
+            hi_us *= 2;
+        }
+    }
+    let before = node_entries_of(&killed).len();
+    eprintln!(
+        "{} kills (last window 0..{hi_us} us), {leaving} left node files ({before} files now)",
+        killed.len()
+    );
+    // A live node (this test's own) beside them, over NODE_GRACE old too.
+    let own =
+        babble::protocol::services::node::<iceoryx2::prelude::ipc::Service>("dur-nodes").unwrap();
+    let own_files = node_entries_of(&[std::process::id()]).len();
+    std::thread::sleep(NODE_GRACE + Duration::from_millis(200));
+    let out = ctl().output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    let left: Vec<PathBuf> = node_entries_of(&killed).into_iter().map(|e| e.1).collect();
+    let own_left = node_entries_of(&[std::process::id()]).len();
+    drop(own);
+    // Clean up before asserting, so a failure leaves nothing behind.
+    let stuck = remove_node_leftovers_of(&killed);
+    assert!(
+        leaving > 0,
+        "none of {} kills hit the node creation",
+        killed.len()
+    );
+    assert!(
+        left.is_empty(),
+        "{} of {before} node files of {leaving} killed starts are still there after the next start: {left:?}\n{err}",
+        left.len()
+    );
+    assert!(stuck.is_empty(), "{stuck:?}");
+    assert!(
+        own_files >= 4 && own_left == own_files,
+        "a live node's files: {own_files} before, {own_left} after"
+    );
 }

@@ -236,6 +236,7 @@ fn demo_goals_outside_are_novel_and_learned() {
     }
     for d in &demos[2..4] {
         assert_eq!(d["novel_runs"], 2, "outside goal {d}");
+        assert_eq!(d["novel_learned_runs"], 2, "below its run's E_thr: {d}");
         let first = d["first_error_mean_m"].as_f64().unwrap();
         let last = d["final_error_mean_m"].as_f64().unwrap();
         assert!(first > e_thr && last < e_thr, "{d}");

@@ -6,6 +6,7 @@
 //! values. Service names and QoS are defined once, in [`services`].
 
 pub mod messages;
+pub mod node_leftovers;
 pub mod repair;
 pub mod services;
 pub mod status_json;

@@ -100,12 +100,18 @@ fn remove_unsized_in(dir: &Path, prefix: &str, grace: Duration) -> (Vec<PathBuf>
 }
 
 /// iceoryx2's dead-node cleanup, after [`remove_unsized_shared_memory`]
-/// (without waiting); `None` when a young zero-size object is left, which
-/// the cleanup could hang on: try again later.
+/// (without waiting), then the nodes it cannot remove
+/// ([`super::node_leftovers`]); `None` when a young zero-size object is
+/// left, which the cleanup could hang on: try again later.
 pub fn cleanup_dead_nodes<S: Service>(node: &Node<S>) -> Option<CleanupState> {
     let u = remove_unsized_shared_memory(node.config(), false);
     log_unsized(&u);
-    (u.young == 0).then(|| node.try_cleanup_dead_nodes())
+    if u.young > 0 {
+        return None;
+    }
+    let state = node.try_cleanup_dead_nodes();
+    super::node_leftovers::remove_and_log(node);
+    Some(state)
 }
 
 /// Logs what [`remove_unsized_shared_memory`] removed.

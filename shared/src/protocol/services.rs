@@ -222,11 +222,14 @@ pub fn node<S: Service>(name: &str) -> Result<Node<S>, String> {
         Config::global_config(),
         true,
     ));
-    NodeBuilder::new()
+    let node = NodeBuilder::new()
         .name(&n)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<S>()
-        .map_err(|e| format!("cannot create IPC node '{name}': {e:?} (iceoryx2 connects only processes of the same Unix user)"))
+        .map_err(|e| format!("cannot create IPC node '{name}': {e:?} (iceoryx2 connects only processes of the same Unix user)"))?;
+    // After the creation's own dead-node cleanup: what it cannot remove.
+    super::node_leftovers::remove_and_log(&node);
+    Ok(node)
 }
 
 /// Event-only services: clients notify QUERY after sending any request; the
