@@ -276,7 +276,7 @@ impl Daemon {
     /// new node at start-up.)
     pub fn cleanup_dead_peers(&self) {
         let Some(s) = babble::protocol::repair::cleanup_dead_nodes(&self.node) else {
-            tracing::info!("dead-node cleanup skipped: a zero-size IPC object is under 1 s old (a peer may be creating a service); it runs again when the robot next goes silent");
+            tracing::info!("dead-node cleanup skipped: an unfinished IPC object is under 1 s old (a peer may be creating a service); it runs again when the robot next goes silent");
             return;
         };
         if s.cleanups > 0 || s.failed_cleanups > 0 {

@@ -360,6 +360,32 @@ pub fn node_entries_of(pids: &[u32]) -> Vec<(u128, PathBuf)> {
         .collect()
 }
 
+/// iceoryx2 objects in /dev/shm named after an id that carries one of
+/// `pids` (`<prefix><hash>_<id>.<kind>`: a port's, for one).
+pub fn shm_objects_of(pids: &[u32]) -> Vec<PathBuf> {
+    use babble::protocol::node_leftovers::pid_of;
+    let prefix = iceoryx2::config::Config::global_config()
+        .global
+        .prefix
+        .to_string();
+    let Ok(entries) = std::fs::read_dir("/dev/shm") else {
+        return Vec::new();
+    };
+    entries
+        .flatten()
+        .filter(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let Some(rest) = name.strip_prefix(&prefix) else {
+                return false;
+            };
+            let stem = rest.split('.').next().unwrap_or("");
+            let id = stem.rsplit('_').next().and_then(|d| d.parse::<u128>().ok());
+            id.is_some_and(|id| pids.contains(&pid_of(id)))
+        })
+        .map(|e| e.path())
+        .collect()
+}
+
 /// Removes what the children `pids` (killed with SIGKILL and reaped by the
 /// test) left in iceoryx2's node directory, and returns what could not be
 /// removed. iceoryx2 0.10's own dead-node cleanup (run by every new node)

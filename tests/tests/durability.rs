@@ -7,8 +7,8 @@
 //! weights, goals, error statistics, interest, strategy, random streams).
 
 use babble_tests::{
-    bin, log_field, node_entries_of, remove_node_leftovers_of, stop_sim, unique_prefix, workspace,
-    Proc, TempDir,
+    bin, log_field, node_entries_of, remove_node_leftovers_of, shm_objects_of, stop_sim,
+    unique_prefix, workspace, Proc, TempDir,
 };
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -579,7 +579,8 @@ fn damaged_snapshots_and_logs_fall_back_or_stop_with_the_file_named() {
 /// without details, …; under systemd one set per killed start). babblectl
 /// is killed at random moments of its start-up until some kills have left
 /// such files; the next babble program must remove them (once they are
-/// `NODE_GRACE` old) and leave every other node alone.
+/// `NODE_GRACE` old), and the shared memory the killed starts left
+/// unfinished with them, and leave every other node alone.
 #[test]
 fn node_files_of_processes_killed_during_start_up_are_removed_by_the_next_start() {
     use babble::protocol::node_leftovers::NODE_GRACE;
@@ -628,8 +629,14 @@ fn node_files_of_processes_killed_during_start_up_are_removed_by_the_next_start(
     let left: Vec<PathBuf> = node_entries_of(&killed).into_iter().map(|e| e.1).collect();
     let own_left = node_entries_of(&[std::process::id()]).len();
     drop(own);
+    // Shared memory of the killed starts: iceoryx2 removes what a complete
+    // dead node had; babble what a killed creator left unfinished.
+    let shm = shm_objects_of(&killed);
     // Clean up before asserting, so a failure leaves nothing behind.
     let stuck = remove_node_leftovers_of(&killed);
+    for f in &shm {
+        let _ = std::fs::remove_file(f);
+    }
     assert!(
         leaving > 0,
         "none of {} kills hit the node creation",
@@ -641,6 +648,10 @@ fn node_files_of_processes_killed_during_start_up_are_removed_by_the_next_start(
         left.len()
     );
     assert!(stuck.is_empty(), "{stuck:?}");
+    assert!(
+        shm.is_empty(),
+        "shared memory of the killed starts: {shm:?}"
+    );
     assert!(
         own_files >= 4 && own_left == own_files,
         "a live node's files: {own_files} before, {own_left} after"

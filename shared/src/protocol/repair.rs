@@ -26,17 +26,18 @@ use std::time::{Duration, SystemTime};
 /// Where POSIX shared memory lives on Linux (iceoryx2's `shm_open` names).
 const SHM_DIR: &str = "/dev/shm";
 
-/// Age from which a zero-size iceoryx2 shared-memory object counts as left
-/// by a killed creator: a live creator sizes it right after creating it
-/// (two consecutive system calls).
-pub const UNSIZED_GRACE: Duration = Duration::from_secs(1);
+/// Age from which an unfinished iceoryx2 shared-memory object (zero size,
+/// or not yet finalized) counts as left by a killed creator: a live
+/// creator sizes it right after creating it (two consecutive system calls)
+/// and finalizes it once it has initialized it (microseconds).
+pub const UNFINISHED_GRACE: Duration = Duration::from_secs(1);
 
-/// What [`remove_unsized_shared_memory`] found.
+/// What [`remove_unfinished_shared_memory`] found.
 #[derive(Debug, Default, Clone, PartialEq, Eq)]
-pub struct Unsized {
-    /// Zero-size objects older than [`UNSIZED_GRACE`], removed.
+pub struct Unfinished {
+    /// Unfinished objects older than [`UNFINISHED_GRACE`], removed.
     pub removed: Vec<PathBuf>,
-    /// Zero-size objects still younger than that, left alone.
+    /// Unfinished objects still younger than that, left alone.
     pub young: usize,
 }
 
@@ -50,14 +51,23 @@ pub struct Unsized {
 /// durability test: a restarted babbled hung in start-up for good). A
 /// zero-size object can never be opened, so removing it loses nothing.
 ///
-/// Removes the zero-size objects with iceoryx2's prefix that are older than
-/// [`UNSIZED_GRACE`]. With `wait`, younger ones are waited for (they are
-/// sized within microseconds if their creator lives) and looked at again.
-pub fn remove_unsized_shared_memory(config: &Config, wait: bool) -> Unsized {
+/// iceoryx2 also creates each object write-only and makes it readable
+/// only once it is initialized ("finalized"); every live object is
+/// `rw-------`. A creator killed before that (a listener port's
+/// `event_mgmt`, for one) leaves an object that nobody can open and that
+/// iceoryx2's dead-node cleanup leaves in place (seen after the kill tests:
+/// 2 KiB each). It is removed the same way.
+///
+/// Removes the unfinished (zero-size or write-only) objects with
+/// iceoryx2's prefix that are older than [`UNFINISHED_GRACE`]. With
+/// `wait`, younger ones are waited for (a live creator finishes them
+/// within microseconds) and looked at again.
+pub fn remove_unfinished_shared_memory(config: &Config, wait: bool) -> Unfinished {
     let prefix = config.global.prefix.to_string();
-    let mut out = Unsized::default();
+    let mut out = Unfinished::default();
     for _ in 0..3 {
-        let (removed, youngest) = remove_unsized_in(Path::new(SHM_DIR), &prefix, UNSIZED_GRACE);
+        let (removed, youngest) =
+            remove_unfinished_in(Path::new(SHM_DIR), &prefix, UNFINISHED_GRACE);
         out.removed.extend(removed);
         out.young = youngest.len();
         match youngest.into_iter().min() {
@@ -68,10 +78,14 @@ pub fn remove_unsized_shared_memory(config: &Config, wait: bool) -> Unsized {
     out
 }
 
-/// One pass over `dir`: removes zero-size `prefix*` files older than
-/// `grace`; returns them and, for the younger ones, how long until they
-/// reach it.
-fn remove_unsized_in(dir: &Path, prefix: &str, grace: Duration) -> (Vec<PathBuf>, Vec<Duration>) {
+/// One pass over `dir`: removes unfinished (zero-size or write-only)
+/// `prefix*` files older than `grace`; returns them and, for the younger
+/// ones, how long until they reach it.
+fn remove_unfinished_in(
+    dir: &Path,
+    prefix: &str,
+    grace: Duration,
+) -> (Vec<PathBuf>, Vec<Duration>) {
     let (mut removed, mut young) = (Vec::new(), Vec::new());
     let Ok(entries) = std::fs::read_dir(dir) else {
         return (removed, young);
@@ -82,7 +96,8 @@ fn remove_unsized_in(dir: &Path, prefix: &str, grace: Duration) -> (Vec<PathBuf>
             continue;
         }
         let Ok(meta) = e.metadata() else { continue };
-        if !meta.is_file() || meta.len() != 0 {
+        let finalized = meta.permissions().mode() & 0o400 != 0;
+        if !meta.is_file() || (meta.len() != 0 && finalized) {
             continue;
         }
         let age = meta
@@ -99,13 +114,13 @@ fn remove_unsized_in(dir: &Path, prefix: &str, grace: Duration) -> (Vec<PathBuf>
     (removed, young)
 }
 
-/// iceoryx2's dead-node cleanup, after [`remove_unsized_shared_memory`]
+/// iceoryx2's dead-node cleanup, after [`remove_unfinished_shared_memory`]
 /// (without waiting), then the nodes it cannot remove
-/// ([`super::node_leftovers`]); `None` when a young zero-size object is
+/// ([`super::node_leftovers`]); `None` when a young unfinished object is
 /// left, which the cleanup could hang on: try again later.
 pub fn cleanup_dead_nodes<S: Service>(node: &Node<S>) -> Option<CleanupState> {
-    let u = remove_unsized_shared_memory(node.config(), false);
-    log_unsized(&u);
+    let u = remove_unfinished_shared_memory(node.config(), false);
+    log_unfinished(&u);
     if u.young > 0 {
         return None;
     }
@@ -114,12 +129,12 @@ pub fn cleanup_dead_nodes<S: Service>(node: &Node<S>) -> Option<CleanupState> {
     Some(state)
 }
 
-/// Logs what [`remove_unsized_shared_memory`] removed.
-pub fn log_unsized(u: &Unsized) {
+/// Logs what [`remove_unfinished_shared_memory`] removed.
+pub fn log_unfinished(u: &Unfinished) {
     for p in &u.removed {
         tracing::warn!(
             file = %p.display(),
-            "removed a zero-size IPC shared-memory object that a killed process left (it hangs iceoryx2)"
+            "removed an unfinished IPC shared-memory object that a killed process left (a zero-size one hangs iceoryx2)"
         );
     }
 }
@@ -257,11 +272,13 @@ mod tests {
         f
     }
 
-    /// Only zero-size files with the prefix go, and only once older than
-    /// the grace period; the young ones are reported with the time left.
+    /// Only zero-size or write-only files with the prefix go, and only once
+    /// older than the grace period; the young ones are reported with the
+    /// time left.
     #[test]
-    fn zero_size_objects_with_the_prefix_are_removed_once_old_enough() {
-        let dir = std::env::temp_dir().join(format!("babble-unit-unsized-{}", std::process::id()));
+    fn unfinished_objects_with_the_prefix_are_removed_once_old_enough() {
+        let dir =
+            std::env::temp_dir().join(format!("babble-unit-unfinished-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let write = |name: &str, bytes: &[u8]| {
             let p = dir.join(name);
@@ -271,15 +288,18 @@ mod tests {
         let empty = write("iox2_a_1.dynamic", b"");
         let sized = write("iox2_b_2.dynamic", b"data");
         let other = write("other_c_3.dynamic", b"");
-        let (removed, young) = remove_unsized_in(&dir, "iox2_", Duration::from_secs(3600));
+        let unfinalized = write("iox2_d_4.event_mgmt", b"data");
+        std::fs::set_permissions(&unfinalized, std::fs::Permissions::from_mode(0o200)).unwrap();
+        let (removed, young) = remove_unfinished_in(&dir, "iox2_", Duration::from_secs(3600));
         assert!(removed.is_empty());
-        assert_eq!(young.len(), 1);
+        assert_eq!(young.len(), 2);
         assert!(young[0] > Duration::from_secs(3590) && young[0] <= Duration::from_secs(3600));
-        assert!(empty.exists());
-        let (removed, young) = remove_unsized_in(&dir, "iox2_", Duration::ZERO);
-        assert_eq!(removed, vec![empty.clone()]);
+        assert!(empty.exists() && unfinalized.exists());
+        let (mut removed, young) = remove_unfinished_in(&dir, "iox2_", Duration::ZERO);
+        removed.sort();
+        assert_eq!(removed, vec![empty.clone(), unfinalized.clone()]);
         assert!(young.is_empty());
-        assert!(!empty.exists() && sized.exists() && other.exists());
+        assert!(!empty.exists() && !unfinalized.exists() && sized.exists() && other.exists());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -218,7 +218,7 @@ pub fn event<S: Service>(
 pub fn node<S: Service>(name: &str) -> Result<Node<S>, String> {
     let n = NodeName::new(name).map_err(|e| format!("invalid node name '{name}': {e:?}"))?;
     // The creation's dead-node cleanup would hang on these (see there).
-    repair::log_unsized(&repair::remove_unsized_shared_memory(
+    repair::log_unfinished(&repair::remove_unfinished_shared_memory(
         Config::global_config(),
         true,
     ));
