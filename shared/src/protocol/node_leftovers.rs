@@ -11,9 +11,10 @@
 //! by systemd after a kill during start-up would add one such entry per
 //! kill.
 //!
-//! The removal here is narrow: only entries that are incomplete (a node
-//! that never finished its creation never tagged a service or a port, so
-//! nothing else refers to it), whose process is gone (the pid that iceoryx2
+//! The removal here is narrow: only entries that are incomplete (iceoryx2's
+//! `NodeBuilder::create` writes the details, then the monitor token, and a
+//! node tags services and ports only after it returns, so a node that never
+//! finished its creation is referred to by nothing), whose process is gone (the pid that iceoryx2
 //! puts in the id, checked in `/proc`), that no listing reports alive, and
 //! that are older than [`NODE_GRACE`]. Complete dead nodes are left to
 //! iceoryx2's own cleanup, which also releases their services.
@@ -60,7 +61,7 @@ struct Entry {
 /// Removes the incomplete node entries of dead processes (module doc) from
 /// iceoryx2's node directory and returns the paths removed. `own` is the
 /// caller's node id, never touched; `alive` are ids a listing reported
-/// alive or could not tell.
+/// alive or could not read ([`not_dead`]).
 pub fn remove_node_leftovers(config: &Config, own: Option<u128>, alive: &[u128]) -> Vec<PathBuf> {
     let g = &config.global;
     let dir = PathBuf::from(g.root_path().to_string()).join(g.node.directory.to_string());

@@ -29,7 +29,8 @@ const SHM_DIR: &str = "/dev/shm";
 /// Age from which an unfinished iceoryx2 shared-memory object (zero size,
 /// or not yet finalized) counts as left by a killed creator: a live
 /// creator sizes it right after creating it (two consecutive system calls)
-/// and finalizes it once it has initialized it (microseconds).
+/// and finalizes it right after initializing it (not timed here; 1 s is far
+/// above what a start-up takes).
 pub const UNFINISHED_GRACE: Duration = Duration::from_secs(1);
 
 /// What [`remove_unfinished_shared_memory`] found.
@@ -52,16 +53,17 @@ pub struct Unfinished {
 /// zero-size object can never be opened, so removing it loses nothing.
 ///
 /// iceoryx2 also creates each object write-only and makes it readable
-/// only once it is initialized ("finalized"); every live object is
-/// `rw-------`. A creator killed before that (a listener port's
+/// only once it is initialized ("finalized"); with a sim, babbled and
+/// babblectl running, all 26 objects were `rw-------` (the global
+/// management file `rw-rw-rw-`). A creator killed before that (a listener port's
 /// `event_mgmt`, for one) leaves an object that nobody can open and that
 /// iceoryx2's dead-node cleanup leaves in place (seen after the kill tests:
 /// 2 KiB each). It is removed the same way.
 ///
 /// Removes the unfinished (zero-size or write-only) objects with
 /// iceoryx2's prefix that are older than [`UNFINISHED_GRACE`]. With
-/// `wait`, younger ones are waited for (a live creator finishes them
-/// within microseconds) and looked at again.
+/// `wait`, younger ones are waited for (a live creator finishes them in
+/// the meantime) and looked at again.
 pub fn remove_unfinished_shared_memory(config: &Config, wait: bool) -> Unfinished {
     let prefix = config.global.prefix.to_string();
     let mut out = Unfinished::default();
