@@ -56,6 +56,10 @@ pub struct DemoRun {
     pub entered_extrinsic: bool,
     pub switch_backs: u32,
     pub abandoned: bool,
+    /// Epochs of the episode spent in the extrinsic mode proper, and in
+    /// recovery (intrinsic on all of G after a switch-back).
+    pub extrinsic_mode_epochs: u64,
+    pub recovering_epochs: u64,
     pub extrinsic: Branch,
     pub ablation: Branch,
     /// Every strategy event of the extrinsic branch, as text.
@@ -243,6 +247,11 @@ pub fn run_demo_one(
         if done || gb.epoch() >= cap {
             break;
         }
+        match gb.strategy().mode() {
+            Mode::Extrinsic(_) => r.extrinsic_mode_epochs += 1,
+            Mode::Recovering(_) => r.recovering_epochs += 1,
+            Mode::Intrinsic => {}
+        }
         epoch(sc, &mut gb, &mut obs_rng);
         tick();
         let due_now = due(gb.epoch());
@@ -349,6 +358,10 @@ pub struct DemoReport {
     /// Mean over the runs that entered it (0 when none did).
     pub extrinsic_epochs_mean: f64,
     pub extrinsic_epochs_runs: Vec<u64>,
+    /// Of those epochs (means over the same runs): in the extrinsic mode
+    /// proper, and recovering after a switch-back (intrinsic on all of G).
+    pub extrinsic_mode_epochs_mean: f64,
+    pub recovering_epochs_mean: f64,
     /// Switch-backs to intrinsic, summed over runs; and runs with any.
     pub switch_backs: u32,
     pub switch_back_runs: usize,
@@ -369,6 +382,8 @@ pub struct RunSummary {
     pub e_thr_m: f64,
     pub entered_extrinsic: bool,
     pub extrinsic_epochs: u64,
+    pub extrinsic_mode_epochs: u64,
+    pub recovering_epochs: u64,
     pub switch_backs: u32,
     pub abandoned: bool,
     pub demo_novel: Vec<bool>,
@@ -457,6 +472,13 @@ pub fn run_demo_experiment(
     let intrinsic: Vec<&Metrics> = results.iter().map(|r| &r.intrinsic).collect();
     let ext_end: Vec<&Metrics> = results.iter().map(|r| &r.extrinsic.end).collect();
     let entered: Vec<&DemoRun> = results.iter().filter(|r| r.entered_extrinsic).collect();
+    let entered_mean = |f: &dyn Fn(&DemoRun) -> u64| {
+        if entered.is_empty() {
+            0.0
+        } else {
+            stats::mean(&entered.iter().map(|r| f(r) as f64).collect::<Vec<_>>())
+        }
+    };
     let demos = sc
         .demos
         .iter()
@@ -497,17 +519,10 @@ pub fn run_demo_experiment(
             extrinsic: phase(&ext_end),
         },
         extrinsic_runs: entered.len(),
-        extrinsic_epochs_mean: if entered.is_empty() {
-            0.0
-        } else {
-            stats::mean(
-                &entered
-                    .iter()
-                    .map(|r| r.extrinsic.epochs as f64)
-                    .collect::<Vec<_>>(),
-            )
-        },
+        extrinsic_epochs_mean: entered_mean(&|r| r.extrinsic.epochs),
         extrinsic_epochs_runs: results.iter().map(|r| r.extrinsic.epochs).collect(),
+        extrinsic_mode_epochs_mean: entered_mean(&|r| r.extrinsic_mode_epochs),
+        recovering_epochs_mean: entered_mean(&|r| r.recovering_epochs),
         switch_backs: results.iter().map(|r| r.switch_backs).sum(),
         switch_back_runs: results.iter().filter(|r| r.switch_backs > 0).count(),
         abandoned_runs: results.iter().filter(|r| r.abandoned).count(),
@@ -525,6 +540,8 @@ pub fn run_demo_experiment(
                 e_thr_m: r.e_thr_m,
                 entered_extrinsic: r.entered_extrinsic,
                 extrinsic_epochs: r.extrinsic.epochs,
+                extrinsic_mode_epochs: r.extrinsic_mode_epochs,
+                recovering_epochs: r.recovering_epochs,
                 switch_backs: r.switch_backs,
                 abandoned: r.abandoned,
                 demo_novel: r.demos.iter().map(|d| d.novel).collect(),
@@ -575,8 +592,8 @@ pub fn format_demo_report(r: &DemoReport) -> String {
         "goals in G", p.intrinsic.goals_mean, p.extrinsic.goals_mean
     );
     s += &format!(
-        "\nextrinsic phase entered in {}/{} runs, {:.1} epochs on average (runs that entered); switch-backs to intrinsic: {} in {} runs; episodes stopped at max_epochs: {}\n",
-        r.extrinsic_runs, r.runs, r.extrinsic_epochs_mean, r.switch_backs, r.switch_back_runs, r.abandoned_runs
+        "\nextrinsic phase entered in {}/{} runs, {:.1} epochs on average (runs that entered): {:.1} in the extrinsic mode, {:.1} recovering after a switch-back; switch-backs to intrinsic: {} in {} runs; episodes stopped at max_epochs: {}\n",
+        r.extrinsic_runs, r.runs, r.extrinsic_epochs_mean, r.extrinsic_mode_epochs_mean, r.recovering_epochs_mean, r.switch_backs, r.switch_back_runs, r.abandoned_runs
     );
     s += &format!(
         "\n{:<18} {:>6} {:>8} {:>9} {:>7} {:>11} {:>11} {:>11}\n",

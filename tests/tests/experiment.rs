@@ -253,6 +253,18 @@ fn demo_goals_outside_are_novel_and_learned() {
     assert!((35.0..=36.0).contains(&goals), "{goals}");
     assert!(r["extrinsic_epochs_mean"].as_f64().unwrap() >= 1.0);
     assert!(r["switch_backs"].as_u64().is_some());
+    // Every epoch of an episode is either in the extrinsic mode proper or
+    // recovering after a switch-back, and only a switch-back starts recovery.
+    for run in r["per_run"].as_array().unwrap() {
+        let n = |k: &str| run[k].as_u64().unwrap();
+        assert_eq!(
+            n("extrinsic_mode_epochs") + n("recovering_epochs"),
+            n("extrinsic_epochs"),
+            "{run}"
+        );
+        assert!(n("extrinsic_mode_epochs") >= 1, "{run}");
+        assert_eq!(n("recovering_epochs") > 0, n("switch_backs") > 0, "{run}");
+    }
     assert!(
         r["ablation"]["samples_to_threshold_runs"]
             .as_array()
