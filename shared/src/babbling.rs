@@ -777,6 +777,50 @@ mod tests {
         run(&mut gb, 3);
     }
 
+    /// The goal of the path under way, and the goal it ends at until the next
+    /// path leaves it, are refused with "try again"; once practice has moved
+    /// on, the same goal is removed.
+    #[test]
+    fn the_goal_under_practice_is_removed_only_after_practice_moves_on() {
+        let mut gb = setup(Signal::Interest, false);
+        // Step until a path toward a goal other than x_home is under way.
+        let g = loop {
+            let q = gb.next_command().to_vec();
+            if gb.path_goal != gb.home_goal() && gb.path_step < gb.path_len {
+                gb.observe(&fk(&q)).unwrap();
+                break gb.path_goal;
+            }
+            gb.observe(&fk(&q)).unwrap();
+        };
+        let n = gb.goals().len();
+        let mut refused = 0;
+        let mut steps = 0;
+        loop {
+            match gb.remove_goal(g) {
+                Ok(()) => break,
+                Err(e) => {
+                    assert!(e.to_string().contains("try again in a moment"), "{e}");
+                    assert!(
+                        gb.path_goal == g
+                            || gb.current_goal == Some(g)
+                            || gb.evaluate_goal == Some(g),
+                        "refused while goal {g} is not in use"
+                    );
+                    refused += 1;
+                }
+            }
+            let q = gb.next_command().to_vec();
+            gb.observe(&fk(&q)).unwrap();
+            steps += 1;
+            assert!(steps < 10_000, "goal {g} stayed in use");
+        }
+        assert!(refused > 0, "the path toward goal {g} was under way");
+        assert_eq!(gb.goals().len(), n - 1);
+        assert_eq!(gb.errors().len(), n - 1);
+        assert!(gb.path_goal < n - 1 && gb.home_goal() < n - 1);
+        run(&mut gb, 2);
+    }
+
     /// §4.1 end to end on the 2-link arm: a far demo goal is novel, the
     /// extrinsic PMF drives practice toward it until nothing is novel, and
     /// then it belongs to G_train; a near one is known and changes nothing.

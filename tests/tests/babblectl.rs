@@ -143,7 +143,38 @@ fn every_verb_against_a_running_daemon() {
             .len(),
         35
     );
-    assert_eq!(json(&prefix, &["goals", "remove", "34"])["status"], "ok");
+    // The new goal may be the one under practice right now (a new goal's
+    // interest makes it a likely pick): the daemon refuses that with exit 1
+    // and "try again in a moment", so the operator (here, the test) retries.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        let o = ctl(&prefix, &["--json", "goals", "remove", "34"]);
+        if o.status.success() {
+            let r: Value = serde_json::from_slice(&o.stdout).unwrap();
+            assert_eq!(r["status"], "ok", "{r}");
+            break;
+        }
+        assert_eq!(code(&o), 1, "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains("being practised right now"),
+            "{}",
+            stderr(&o)
+        );
+        assert!(
+            Instant::now() < deadline,
+            "goal 34 was under practice for 30 s: {}",
+            stderr(&o)
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    assert_eq!(
+        json(&prefix, &["goals", "list"])["goals"]
+            .as_array()
+            .unwrap()
+            .len(),
+        34,
+        "the added goal is gone"
+    );
     let o = ctl(&prefix, &["goals", "remove", "999"]);
     assert_eq!(code(&o), 1);
 
