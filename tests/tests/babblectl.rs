@@ -143,8 +143,8 @@ fn every_verb_against_a_running_daemon() {
             .len(),
         35
     );
-    // The new goal may be the one under practice right now (a new goal's
-    // interest makes it a likely pick): the daemon refuses that with exit 1
+    // The new goal may be the one under practice right now (a never-tried
+    // goal has the highest relative error, Eq. 3.3, so it is a likely pick): the daemon refuses that with exit 1
     // and "try again in a moment", so the operator (here, the test) retries.
     let deadline = Instant::now() + Duration::from_secs(30);
     loop {
