@@ -16,18 +16,16 @@ use crate::config::Config;
 use crate::guard::Guard;
 use crate::rosio::{msg, Latest, RosLink, LEFT_JOINTS};
 use anyhow::{anyhow, Result};
-use babble::protocol::services::{self, COMMAND, DEMO_OBSERVED, QUERY, STATE};
-use babble::protocol::validate::{validate, Limits, Valid};
-use babble::protocol::{flags, JointCommand, Position, RobotState};
+use babble_protocol::services::{self, COMMAND, DEMO_OBSERVED, QUERY, STATE};
+use babble_protocol::validate::{validate, Limits, Valid};
+use babble_protocol::{flags, JointCommand, Position, RobotState};
 use iceoryx2::prelude::*;
 use parking_lot::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-pub fn monotonic_ns() -> u64 {
-    babble_sim::serve::monotonic_ns()
-}
+pub use babble_protocol::clock::monotonic_ns;
 
 /// What happened, for the closing log line (and the tests).
 #[derive(Debug, Default, Clone, Copy)]

@@ -102,7 +102,7 @@ mod tests {
     use proptest::prelude::*;
 
     fn guard() -> Guard {
-        let arm = babble_sim::baxter::BaxterArm::left_arm("left_gripper").unwrap();
+        let arm = babble_robots::baxter::BaxterArm::left_arm("left_gripper").unwrap();
         Guard {
             limits: arm.limits,
             velocity: arm.velocity,

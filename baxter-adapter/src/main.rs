@@ -67,7 +67,7 @@ fn run() -> Result<()> {
         println!("configuration OK: {cfg:?}");
         return Ok(());
     }
-    let notifier = babble::sd_notify::Notifier::from_env().context("$NOTIFY_SOCKET")?;
+    let notifier = babble_protocol::sd_notify::Notifier::from_env().context("$NOTIFY_SOCKET")?;
     let tell = |msg: &str| {
         if let Some(n) = &notifier {
             if let Err(e) = n.notify(msg) {
@@ -79,7 +79,7 @@ fn run() -> Result<()> {
     for s in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
         signal_hook::flag::register(s, stop.clone())?;
     }
-    let arm = babble_sim::baxter::BaxterArm::left_arm("left_gripper").map_err(|e| anyhow!(e))?;
+    let arm = babble_robots::baxter::BaxterArm::left_arm("left_gripper").map_err(|e| anyhow!(e))?;
     let guard = guard::Guard {
         limits: arm.limits.clone(),
         velocity: arm.velocity.clone(),

@@ -3,8 +3,8 @@
 //! wakes the daemon's query thread (nothing busy-polls).
 
 use crate::Failure;
-use babble::protocol::services::{self, ANSWER, CONTROL, DEMO, FK, IK, QUERY, STATUS};
-use babble::protocol::*;
+use babble_protocol::services::{self, ANSWER, CONTROL, DEMO, FK, IK, QUERY, STATUS};
+use babble_protocol::*;
 use iceoryx2::port::client::Client as IoxClient;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;

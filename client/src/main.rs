@@ -6,7 +6,7 @@
 mod conn;
 mod plot;
 
-use babble::protocol::{
+use babble_protocol::{
     answer, op, solver, status_json, verdict, IkRequest, KinematicsAnswer, Status, MAX_DIM,
     MAX_JOINTS, PROTOCOL_VERSION,
 };
@@ -326,10 +326,10 @@ fn run(cli: Cli) -> Result<(), Failure> {
         track, solver: s, ..
     } = &cli.cmd
     {
-        if *track > babble::protocol::validate::MAX_TRACK_STEPS {
+        if *track > babble_protocol::validate::MAX_TRACK_STEPS {
             return Err(Failure::Usage(format!(
                 "--track {track}: at most {}",
-                babble::protocol::validate::MAX_TRACK_STEPS
+                babble_protocol::validate::MAX_TRACK_STEPS
             )));
         }
         if *track > 0 && matches!(s, Some(Solver::Llm)) {
@@ -613,20 +613,20 @@ fn posture(s: &str) -> Result<Posture, String> {
 /// A branch name the daemon accepts (checked before anything is sent).
 fn branch_name(n: &str) -> Result<(), Failure> {
     if n.is_empty()
-        || n.len() > babble::protocol::validate::MAX_NAME
+        || n.len() > babble_protocol::validate::MAX_NAME
         || !n
             .bytes()
             .all(|b| b.is_ascii_alphanumeric() || b"-_.".contains(&b))
     {
         return Err(Failure::Usage(format!(
             "--name {n:?}: 1 to {} ASCII letters, digits, '-', '_' or '.'",
-            babble::protocol::validate::MAX_NAME
+            babble_protocol::validate::MAX_NAME
         )));
     }
     Ok(())
 }
 
-fn control_done(j: bool, a: babble::protocol::ControlAnswer) -> Result<(), Failure> {
+fn control_done(j: bool, a: babble_protocol::ControlAnswer) -> Result<(), Failure> {
     let doc = json!({
         "status": match a.status { answer::OK => "ok", answer::REJECTED => "rejected", answer::UNAVAILABLE => "unavailable", _ => "busy" },
         "reason": a.reason.as_string(),

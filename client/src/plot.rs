@@ -4,7 +4,7 @@
 //! Fig. 4.3.1). PNG text uses the bundled font (`client/fonts/`), so no
 //! system fonts are needed.
 
-use babble::protocol::goal_flag;
+use babble_protocol::goal_flag;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;

@@ -186,7 +186,7 @@ impl Settings {
     }
 
     fn check(&self) -> Result<()> {
-        babble::protocol::services::name(&self.prefix, "status")
+        babble_protocol::services::name(&self.prefix, "status")
             .map_err(|e| anyhow::anyhow!("prefix {:?}: {e}", self.prefix))?;
         if self.prefix.is_empty() || self.prefix.contains('/') {
             bail!(

@@ -10,9 +10,9 @@ use crate::queries::{control_answer, demo_verdict, Model, SharedModel, ToLoop};
 use crate::safety;
 use crate::session::{DemoTry, Event, HomeRefused, Session};
 use anyhow::{anyhow, Result};
-use babble::protocol::services::{self, STATUS};
-use babble::protocol::validate::Control;
-use babble::protocol::{
+use babble_protocol::services::{self, STATUS};
+use babble_protocol::validate::Control;
+use babble_protocol::{
     answer, goal_flag, run_mode, verdict, DemoVerdict, Status, Text, MAX_DIM, MAX_JOINTS,
     PROTOCOL_VERSION,
 };
@@ -275,7 +275,7 @@ impl Daemon {
     /// called when the robot goes silent. (iceoryx2 does the same for every
     /// new node at start-up.)
     pub fn cleanup_dead_peers(&self) {
-        let Some(s) = babble::protocol::repair::cleanup_dead_nodes(&self.node) else {
+        let Some(s) = babble_protocol::repair::cleanup_dead_nodes(&self.node) else {
             tracing::info!("dead-node cleanup skipped: an unfinished IPC object is under 1 s old (a peer may be creating a service); it runs again when the robot next goes silent");
             return;
         };
@@ -349,7 +349,7 @@ impl Daemon {
         }
     }
 
-    fn control(&mut self, c: Control) -> Result<babble::protocol::ControlAnswer> {
+    fn control(&mut self, c: Control) -> Result<babble_protocol::ControlAnswer> {
         // Goal edits are logged before they are applied (a refused one is
         // refused again on replay).
         match &c {

@@ -4,7 +4,7 @@
 use crate::daemon::Daemon;
 use crate::robot::RobotLink;
 use anyhow::Result;
-use babble::protocol::flags;
+use babble_protocol::flags;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 

@@ -24,8 +24,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use arc_swap::ArcSwap;
 use babble::associative::AssociativeGb;
 use babble::GoalBabbling;
-use babble_sim::experiment::run_seed;
-use babble_sim::scenario::Scenario;
+use babble_robots::scenario::Scenario;
 use checkpoint::Store;
 use clap::Parser;
 use config::{CliSettings, FileConfig, Settings};
@@ -305,7 +304,7 @@ fn query_params(sc: &Scenario) -> babble::oarbf::QueryParams {
 /// Goal Babbling when the scenario has `[oarbf]` (its first branch, or one
 /// named "home" at the scenario's home posture), else plain Goal Babbling.
 fn new_learner(sc: &Scenario, x_home: &[f64]) -> Result<Learner> {
-    let seed = run_seed(sc.seed, sc.learning.signal, 0);
+    let seed = babble::seeds::run(sc.seed, sc.learning.signal, 0);
     if let Some(o) = &sc.oarbf {
         let name = sc
             .branches
@@ -584,8 +583,8 @@ fn run(
         };
         sh.to_loop
             .push(Target {
-                q: babble::protocol::validate::Joints::from_slice(&start_q),
-                mode: babble::protocol::mode::EXPLOIT,
+                q: babble_protocol::validate::Joints::from_slice(&start_q),
+                mode: babble_protocol::mode::EXPLOIT,
             })
             .map_err(|_| anyhow!("target queue"))?;
         let first = match realtime::first_observation(

@@ -13,9 +13,9 @@ use anyhow::{anyhow, Result};
 use arc_swap::ArcSwap;
 use babble::llm::{Llm, Scratch};
 use babble::oarbf::{Oarbf, Query, QueryParams};
-use babble::protocol::services::{self, ANSWER, CONTROL, DEMO, FK, IK, QUERY};
-use babble::protocol::validate::{validate, Control, Limits, Valid};
-use babble::protocol::{
+use babble_protocol::services::{self, ANSWER, CONTROL, DEMO, FK, IK, QUERY};
+use babble_protocol::validate::{validate, Control, Limits, Valid};
+use babble_protocol::{
     answer, solver, verdict, ControlAnswer, ControlRequest, DemoVerdict, FkRequest, IkRequest,
     KinematicsAnswer, Position, Text, MAX_DIM, MAX_JOINTS, PROTOCOL_VERSION,
 };

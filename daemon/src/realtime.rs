@@ -23,8 +23,8 @@ use crate::loopstats::LoopStats;
 use crate::robot::RobotLink;
 use crate::safety;
 use anyhow::{anyhow, Result};
-use babble::protocol::validate::{Joints, Pos};
-use babble::protocol::{flags, mode, JointCommand};
+use babble_protocol::validate::{Joints, Pos};
+use babble_protocol::{flags, mode, JointCommand};
 use crossbeam::queue::ArrayQueue;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -80,9 +80,7 @@ pub struct Shared {
     pub stats: Arc<LoopStats>,
 }
 
-pub fn now_ns() -> u64 {
-    babble_sim::serve::monotonic_ns()
-}
+pub use babble_protocol::clock::monotonic_ns as now_ns;
 
 fn sleep_until(t_ns: u64) {
     let ts = libc::timespec {

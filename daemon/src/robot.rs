@@ -2,9 +2,9 @@
 //! States are validated in one place (`protocol::validate`) before use.
 
 use anyhow::{anyhow, Result};
-use babble::protocol::services::{self, COMMAND, STATE};
-use babble::protocol::validate::{validate, Joints, Limits, Pos, Valid};
-use babble::protocol::{flags, JointCommand, RobotState};
+use babble_protocol::services::{self, COMMAND, STATE};
+use babble_protocol::validate::{validate, Joints, Limits, Pos, Valid};
+use babble_protocol::{flags, JointCommand, RobotState};
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -38,9 +38,7 @@ pub struct RobotLink {
     pub latest: Option<State>,
 }
 
-pub fn monotonic_ns() -> u64 {
-    babble_sim::serve::monotonic_ns()
-}
+pub use babble_protocol::clock::monotonic_ns;
 
 impl RobotLink {
     pub fn open(prefix: &str, joint_limits: &[[f64; 2]], workspace: &[[f64; 2]]) -> Result<Self> {
@@ -239,7 +237,7 @@ impl RobotLink {
             if stop() {
                 return Err(anyhow!("stopped while waiting for the robot"));
             }
-            self.send(seq, babble::protocol::mode::EXPLOIT, q)?;
+            self.send(seq, babble_protocol::mode::EXPLOIT, q)?;
             if let Some(st) = self.wait_for(seq, Duration::from_millis(100), Duration::ZERO)? {
                 return Ok(st);
             }

@@ -18,7 +18,7 @@
 
 use crate::learner::Learner;
 use babble::associative::AssociativeError;
-use babble::protocol::mode;
+use babble_protocol::mode;
 use babble::stats::distance as dist;
 use babble::stats::rmse;
 use babble::strategy::DemoVerdict;

@@ -1,3 +1,3 @@
 //! Status: the JSON form lives in the protocol module (babblectl prints it too).
 
-pub use babble::protocol::status_json::to_json;
+pub use babble_protocol::status_json::to_json;

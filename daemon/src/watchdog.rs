@@ -10,7 +10,7 @@
 //! holding for a silent robot keeps cycling and is left alone.
 
 use crate::loopstats::LoopStats;
-use babble::sd_notify::Notifier;
+use babble_protocol::sd_notify::Notifier;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};

@@ -7,7 +7,6 @@
 use crate::babbling::{BabbleError, GoalBabbling, Limits, StepOutcome};
 use crate::oarbf::{Oarbf, OarbfError};
 use crate::params::LearningParams;
-use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -87,7 +86,7 @@ impl AssociativeGb {
             return Err(AssociativeError::Duplicate(name.to_string()));
         }
         let k = self.branches.len();
-        let s = Rng::derive(self.seed, &[k as u64]).next_u64();
+        let s = crate::seeds::branch(self.seed, k);
         let (mut gb, _) = GoalBabbling::new(
             self.params.clone(),
             self.limits.clone(),

@@ -19,11 +19,8 @@ pub mod oarbf;
 pub mod params;
 pub mod path;
 pub mod persist;
-#[cfg(feature = "ipc")]
-pub mod protocol;
 pub mod rng;
-#[cfg(feature = "ipc")]
-pub mod sd_notify;
+pub mod seeds;
 pub mod selection;
 pub mod stats;
 pub mod strategy;

@@ -1,6 +1,6 @@
 //! Baxter's left arm: babble's learned IK (the LLM's Ĝ(x), what babbled
 //! serves) against the `k` crate's numeric Jacobian IK on the same chain
-//! (`sim/robots/baxter_left_arm.urdf`, the URDF the JSON chain was taken
+//! (`robots/data/baxter_left_arm.urdf`, the URDF the JSON chain was taken
 //! from), both in process, on the test goals of baxter-interest.
 //!
 //! Accuracy: distance between the goal and the true forward kinematics
@@ -12,7 +12,7 @@
 use babble::llm::Scratch;
 use babble::Signal;
 use babble_sim::experiment::learn_one;
-use babble_sim::scenario::Scenario;
+use babble_robots::scenario::Scenario;
 use k::prelude::*;
 
 mod common;
@@ -88,7 +88,7 @@ fn main() {
         });
     }
 
-    let chain = k::Chain::<f64>::from_urdf_file("sim/robots/baxter_left_arm.urdf").expect("URDF");
+    let chain = k::Chain::<f64>::from_urdf_file("robots/data/baxter_left_arm.urdf").expect("URDF");
     let end = chain.find("left_endpoint").expect("left_endpoint joint");
     let arm = k::SerialChain::from_end(end);
     assert_eq!(arm.dof(), 7);

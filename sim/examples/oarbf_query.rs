@@ -11,7 +11,7 @@
 use babble::oarbf::Query;
 use babble::Signal;
 use babble_sim::assoc::learn;
-use babble_sim::scenario::Scenario;
+use babble_robots::scenario::Scenario;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;

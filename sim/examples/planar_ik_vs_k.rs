@@ -11,7 +11,7 @@
 use babble::oarbf::Query;
 use babble::Signal;
 use babble_sim::assoc::{in_branch, learn};
-use babble_sim::scenario::Scenario;
+use babble_robots::scenario::Scenario;
 use k::nalgebra::{Translation3, Vector3};
 use k::prelude::*;
 
@@ -23,7 +23,7 @@ fn main() {
         .nth(1)
         .unwrap_or_else(|| "sim/scenarios/planar10-oarbf.toml".into());
     let sc = Scenario::load(std::path::Path::new(&path)).expect("scenario");
-    let babble_sim::robot::Robot::Planar(arm) = &sc.robot else {
+    let babble_robots::robot::Robot::Planar(arm) = &sc.robot else {
         panic!("a planar scenario, please")
     };
     let a = learn(&sc, Signal::Random, 0, 0, &mut Vec::new(), &mut |_, _| {});

@@ -3,11 +3,9 @@
 //! feeding one OARBF; then IK/FK through the OARBF feedback loop from every
 //! home posture on the training and test goals.
 
-use crate::experiment::run_seed;
-use crate::scenario::Scenario;
+use babble_robots::scenario::Scenario;
 use babble::associative::AssociativeGb;
 use babble::oarbf::Query;
-use babble::rng::Rng;
 use babble::stats::{self, distance as dist};
 use babble::Signal;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -31,7 +29,7 @@ pub fn curvature_sign(q: &[f64]) -> f64 {
 /// in joint space, each joint scaled by its range.
 pub fn in_branch(sc: &Scenario, homes: &[&[f64]], b: usize, q: &[f64]) -> bool {
     match &sc.robot {
-        crate::robot::Robot::Planar(_) => curvature_sign(q) == curvature_sign(homes[b]),
+        babble_robots::robot::Robot::Planar(_) => curvature_sign(q) == curvature_sign(homes[b]),
         _ => {
             let lim = sc.robot.limits();
             let d = |h: &[f64]| -> f64 {
@@ -380,7 +378,7 @@ pub fn run_assoc_one(
 }
 
 fn seed_of(sc: &Scenario, signal: Signal, run: usize) -> u64 {
-    Rng::derive(run_seed(sc.seed, signal, run), &[0xA4BF]).next_u64()
+    babble::seeds::arbf_baseline(babble::seeds::run(sc.seed, signal, run))
 }
 
 /// Runs the scenario's branch schedule; `after_epoch(learner, epochs so
@@ -395,7 +393,7 @@ pub fn learn(
     after_epoch: &mut dyn FnMut(&AssociativeGb, u64),
 ) -> AssociativeGb {
     let cfg = sc.oarbf.as_ref().expect("an [oarbf] section");
-    let seed = run_seed(sc.seed, signal, run);
+    let seed = babble::seeds::run(sc.seed, signal, run);
     let mut params = sc.learning.clone();
     params.signal = signal;
     let (homes, epochs) = schedule(sc);
@@ -412,7 +410,7 @@ pub fn learn(
     if let Some(b) = cfg.beta_q {
         a.set_beta_q(b).expect("scenario was validated");
     }
-    let mut obs_rng = Rng::derive(seed, &[0x0B5]);
+    let mut obs_rng = babble::seeds::observation(seed);
     let mut x = vec![0.0; sc.robot.dim()];
     let mut total = 0u64;
     let mut seen = 0usize;

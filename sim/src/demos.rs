@@ -5,8 +5,8 @@
 //! epoch with the extrinsic scheme off: novel demo goals join G_train and
 //! intrinsic learning continues.
 
-use crate::experiment::{errors_on, run_seed};
-use crate::scenario::Scenario;
+use crate::experiment::errors_on;
+use babble_robots::scenario::Scenario;
 use babble::rng::Rng;
 use babble::stats::{self, distance as dist};
 use babble::strategy::{check_demo, DemoVerdict, ExtrinsicParams, Mode, StrategyEvent};
@@ -186,7 +186,7 @@ pub fn run_demo_one(
     run: usize,
     tick: &(dyn Fn() + Sync),
 ) -> DemoRun {
-    let seed = run_seed(sc.seed, signal, run);
+    let seed = babble::seeds::run(sc.seed, signal, run);
     let mut params = sc.learning.clone();
     params.signal = signal;
     let max_epochs = params.extrinsic.max_epochs;
@@ -199,7 +199,7 @@ pub fn run_demo_one(
         seed,
     )
     .expect("scenario was validated");
-    let mut obs_rng = Rng::derive(seed, &[0x0B5]);
+    let mut obs_rng = babble::seeds::observation(seed);
     let first = sc.demos.iter().map(|d| d.1).min().unwrap_or(0);
     let last = sc.demos.iter().map(|d| d.1).max().unwrap_or(0);
     let mut r = DemoRun {

@@ -2,7 +2,7 @@
 //! interest-driven Goal Babbling against the scenario's robot model, one
 //! deterministic seed per (signal, run), all cores.
 
-use crate::scenario::Scenario;
+use babble_robots::scenario::Scenario;
 use babble::rng::Rng;
 use babble::stats::distance as dist;
 use babble::stats::{self, TTest};
@@ -25,13 +25,6 @@ pub struct RunResult {
     pub selections: Vec<u64>,
     /// Final true error per training goal (metres).
     pub goal_errors: Vec<f64>,
-}
-
-/// Seed of one (signal, run): depends on the scenario seed, the signal and the
-/// run index only, so adding signals to a command does not change the others.
-pub fn run_seed(scenario_seed: u64, signal: Signal, run: usize) -> u64 {
-    let sig = Signal::ALL.iter().position(|&s| s == signal).unwrap() as u64;
-    Rng::derive(scenario_seed, &[sig, run as u64]).next_u64()
 }
 
 pub(crate) fn errors_on(
@@ -79,7 +72,7 @@ pub fn learn_one(
     epochs: usize,
     tick: &(dyn Fn(f64) + Sync),
 ) -> (RunResult, GoalBabbling) {
-    let seed = run_seed(sc.seed, signal, run);
+    let seed = babble::seeds::run(sc.seed, signal, run);
     let mut params = sc.learning.clone();
     params.signal = signal;
     let (mut gb, _) = GoalBabbling::new(
@@ -91,7 +84,7 @@ pub fn learn_one(
         seed,
     )
     .expect("scenario was validated");
-    let mut obs_rng = Rng::derive(seed, &[0x0B5]);
+    let mut obs_rng = babble::seeds::observation(seed);
     let noisy = sc.noise_m > 0.0;
     let mut x = vec![0.0; sc.robot.dim()];
     let mut curve_val = Vec::with_capacity(epochs);

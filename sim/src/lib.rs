@@ -1,11 +1,9 @@
-//! babble-sim: robot models (kinematics only) and the offline experiment
-//! runner. The learning itself lives in the `babble` crate.
+//! babble-sim: the simulated robot side (`serve`: a robot over iceoryx2 for
+//! babbled) and the offline experiment runner that reproduces the thesis's
+//! tables ([`experiment`], [`demos`], [`assoc`]). Robot models and scenarios
+//! come from `babble-robots`, the learning from `babble`.
 
 pub mod assoc;
-pub mod baxter;
 pub mod demos;
 pub mod experiment;
-pub mod planar;
-pub mod robot;
-pub mod scenario;
 pub mod serve;

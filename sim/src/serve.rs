@@ -13,12 +13,12 @@
 //! is logged and answered with the unchanged posture. A finite command beyond
 //! a joint limit is clamped to the limits (and logged).
 
-use crate::scenario::Scenario;
+use babble_robots::scenario::Scenario;
 use anyhow::{anyhow, Result};
-use babble::protocol::services::{self, COMMAND, STATE};
-use babble::protocol::validate::{validate, Joints, Limits, ProtocolError, Valid};
-use babble::protocol::{flags, JointCommand, RobotState};
-use babble::rng::Rng;
+use babble_protocol::services::{self, COMMAND, STATE};
+use babble_protocol::validate::{validate, Joints, Limits, ProtocolError, Valid};
+use babble_protocol::{flags, JointCommand, RobotState};
+use babble_protocol::clock::monotonic_ns;
 use iceoryx2::port::listener::ListenerWaitError;
 use iceoryx2::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -32,17 +32,7 @@ pub struct ServeOptions {
     pub seed: u64,
     /// systemd's notification socket (`Type=notify`): `READY=1` once the
     /// services are up, `STOPPING=1` on the way out.
-    pub notifier: Option<babble::sd_notify::Notifier>,
-}
-
-pub fn monotonic_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes into the timespec we own.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+    pub notifier: Option<babble_protocol::sd_notify::Notifier>,
 }
 
 pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()> {
@@ -80,7 +70,7 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
         workspace: &sc.workspace,
     };
     let noise = opt.noise_m.unwrap_or(sc.noise_m);
-    let mut rng = Rng::derive(opt.seed, &[0x51]);
+    let mut rng = babble::seeds::sim_noise(opt.seed);
     let mut q = sc.home.clone();
     let mut x = vec![0.0; sc.robot.dim()];
     let mut last = Instant::now();
@@ -253,8 +243,8 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
 /// on `demo_observed` once the daemon's status reports their epoch.
 struct DemoSchedule {
     pending: std::cell::RefCell<Vec<(Vec<f64>, u64)>>,
-    status: iceoryx2::port::subscriber::Subscriber<ipc::Service, babble::protocol::Status, ()>,
-    publisher: iceoryx2::port::publisher::Publisher<ipc::Service, babble::protocol::Position, ()>,
+    status: iceoryx2::port::subscriber::Subscriber<ipc::Service, babble_protocol::Status, ()>,
+    publisher: iceoryx2::port::publisher::Publisher<ipc::Service, babble_protocol::Position, ()>,
     wake: iceoryx2::port::notifier::Notifier<ipc::Service>,
 }
 
@@ -263,7 +253,7 @@ impl DemoSchedule {
         if sc.demos.is_empty() {
             return Ok(None);
         }
-        let status = services::pubsub::<_, babble::protocol::Status>(
+        let status = services::pubsub::<_, babble_protocol::Status>(
             node,
             prefix,
             services::STATUS,
@@ -273,7 +263,7 @@ impl DemoSchedule {
         .subscriber_builder()
         .create()
         .map_err(|e| anyhow!("status subscriber: {e:?}"))?;
-        let publisher = services::pubsub::<_, babble::protocol::Position>(
+        let publisher = services::pubsub::<_, babble_protocol::Position>(
             node,
             prefix,
             services::DEMO_OBSERVED,
@@ -316,7 +306,7 @@ impl DemoSchedule {
         for g in due {
             tracing::info!(epoch, "a human demonstrates goal {g:?}");
             self.publisher
-                .send_copy(babble::protocol::Position::new(&g))
+                .send_copy(babble_protocol::Position::new(&g))
                 .map_err(|e| anyhow!("demo_observed send: {e:?}"))?;
             self.wake
                 .notify()

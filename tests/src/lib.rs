@@ -73,8 +73,8 @@ fn unique() -> u64 {
 pub mod client {
     //! A minimal protocol client for the daemon tests (babblectl, client/, is the operator's one).
 
-    use babble::protocol::services::{self, ANSWER, CONTROL, DEMO, FK, IK, QUERY, STATUS};
-    use babble::protocol::*;
+    use babble_protocol::services::{self, ANSWER, CONTROL, DEMO, FK, IK, QUERY, STATUS};
+    use babble_protocol::*;
     use iceoryx2::port::client::Client as IoxClient;
     use iceoryx2::port::listener::Listener;
     use iceoryx2::port::notifier::Notifier;
@@ -344,7 +344,7 @@ pub fn stop_sim(sim: Proc, log: &Path) -> SimCounts {
 /// `pids` (iceoryx2 0.10's id layout, `node_leftovers::pid_of`), with
 /// that id.
 pub fn node_entries_of(pids: &[u32]) -> Vec<(u128, PathBuf)> {
-    use babble::protocol::node_leftovers::{id_of, pid_of};
+    use babble_protocol::node_leftovers::{id_of, pid_of};
     let g = &iceoryx2::config::Config::global_config().global;
     let dir = PathBuf::from(g.root_path().to_string()).join(g.node.directory.to_string());
     let prefix = g.prefix.to_string();
@@ -363,7 +363,7 @@ pub fn node_entries_of(pids: &[u32]) -> Vec<(u128, PathBuf)> {
 /// iceoryx2 objects in /dev/shm named after an id that carries one of
 /// `pids` (`<prefix><hash>_<id>.<kind>`: a port's, for one).
 pub fn shm_objects_of(pids: &[u32]) -> Vec<PathBuf> {
-    use babble::protocol::node_leftovers::pid_of;
+    use babble_protocol::node_leftovers::pid_of;
     let prefix = iceoryx2::config::Config::global_config()
         .global
         .prefix
@@ -393,7 +393,7 @@ pub fn shm_objects_of(pids: &[u32]) -> Vec<PathBuf> {
 /// being created: with its monitor but no details file it is listed as
 /// dead and its removal fails; with a details file but no monitor it is
 /// not listed at all (every babble program removes those itself once they
-/// are a second old: `babble::protocol::node_leftovers`). Only entries
+/// are a second old: `babble_protocol::node_leftovers`). Only entries
 /// whose node id carries one of `pids` are touched, so parallel tests keep
 /// theirs.
 pub fn remove_node_leftovers_of(pids: &[u32]) -> Vec<PathBuf> {

@@ -9,7 +9,7 @@
 //! Needs `rosmaster` and rospy (`.ci/run` installs them). Without them the
 //! test says so loudly and passes, unless BABBLE_REQUIRE_ROS is set (CI).
 
-use babble::protocol::run_mode;
+use babble_protocol::run_mode;
 use babble_tests::client::Client;
 use babble_tests::{bin, log_field, unique_prefix, workspace, Proc, TempDir};
 use serde_json::Value;

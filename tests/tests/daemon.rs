@@ -1,6 +1,6 @@
 //! babbled + babble-sim as real processes over real iceoryx2 services.
 
-use babble::protocol::{answer, op, run_mode, verdict};
+use babble_protocol::{answer, op, run_mode, verdict};
 use babble_tests::client::Client;
 use babble_tests::{bin, unique_prefix, workspace, Proc, TempDir};
 use serde_json::Value;

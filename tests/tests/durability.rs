@@ -150,7 +150,7 @@ fn kill_9_with_solution_branches_loses_nothing() {
 /// finalized). Found by name (the file name is a hash of service name and
 /// messaging pattern), since an unfinished one may have no content yet.
 fn static_configs(prefix: &str) -> Vec<(PathBuf, u32)> {
-    use babble::protocol::{repair::static_config_path, services as sv};
+    use babble_protocol::{repair::static_config_path, services as sv};
     use iceoryx2::prelude::{ipc, MessagingPattern as M};
     use std::os::unix::fs::PermissionsExt;
     let config = iceoryx2::config::Config::global_config();
@@ -318,7 +318,7 @@ fn a_zero_size_object_left_by_a_killed_creator_never_hangs_the_next_start() {
     s.0.wait().unwrap();
     let killed = s.0.id();
     let state = {
-        use babble::protocol::{repair::static_config_path, services as sv};
+        use babble_protocol::{repair::static_config_path, services as sv};
         use iceoryx2::prelude::{ipc, MessagingPattern};
         static_config_path::<ipc::Service>(
             iceoryx2::config::Config::global_config(),
@@ -583,7 +583,7 @@ fn damaged_snapshots_and_logs_fall_back_or_stop_with_the_file_named() {
 /// unfinished with them, and leave every other node alone.
 #[test]
 fn node_files_of_processes_killed_during_start_up_are_removed_by_the_next_start() {
-    use babble::protocol::node_leftovers::NODE_GRACE;
+    use babble_protocol::node_leftovers::NODE_GRACE;
     let _one = one_at_a_time();
     let prefix = unique_prefix("dur-nodes");
     let ctl = || {
@@ -621,7 +621,7 @@ fn node_files_of_processes_killed_during_start_up_are_removed_by_the_next_start(
     );
     // A live node (this test's own) beside them, over NODE_GRACE old too.
     let own =
-        babble::protocol::services::node::<iceoryx2::prelude::ipc::Service>("dur-nodes").unwrap();
+        babble_protocol::services::node::<iceoryx2::prelude::ipc::Service>("dur-nodes").unwrap();
     let own_files = node_entries_of(&[std::process::id()]).len();
     std::thread::sleep(NODE_GRACE + Duration::from_millis(200));
     let out = ctl().output().unwrap();

@@ -3,7 +3,7 @@
 //! resumes when the robot is released. Real processes: the sim's simulated
 //! e-stop is engaged with SIGUSR1 and released with SIGUSR2.
 
-use babble::protocol::run_mode;
+use babble_protocol::run_mode;
 use babble_tests::client::Client;
 use babble_tests::{bin, unique_prefix, workspace, Proc, TempDir};
 use std::process::{Command, Stdio};

@@ -1,7 +1,7 @@
 //! Arbitrary bit patterns on every service babbled listens to, from another
 //! process, while it learns: it refuses them and keeps working.
 
-use babble::protocol::{answer, verdict};
+use babble_protocol::{answer, verdict};
 use babble_tests::client::Client;
 use babble_tests::{bin, unique_prefix, workspace, Proc, TempDir};
 use std::process::{Command, Stdio};

@@ -1,7 +1,7 @@
 //! babbled's real-time mode against the real-time sim (real processes).
 //! Functional checks only; timing figures come from bench/loop.sh.
 
-use babble::protocol::{answer, run_mode};
+use babble_protocol::{answer, run_mode};
 use babble_tests::client::Client;
 use babble_tests::{bin, unique_prefix, workspace, Proc, TempDir};
 use serde_json::Value;

@@ -6,7 +6,7 @@
 //! commands) in its closing log line, so `refused=0` there means no unsafe
 //! command ever reached the robot.
 
-use babble::protocol::{answer, op, run_mode};
+use babble_protocol::{answer, op, run_mode};
 use babble_tests::client::Client;
 use babble_tests::{bin, stop_sim, unique_prefix, workspace, Proc, TempDir};
 use serde_json::Value;

@@ -1,7 +1,7 @@
 //! babble-sim serve as the robot side, driven by raw commands.
 
-use babble::protocol::services::{self, COMMAND, STATE};
-use babble::protocol::{mode, JointCommand, RobotState};
+use babble_protocol::services::{self, COMMAND, STATE};
+use babble_protocol::{mode, JointCommand, RobotState};
 use babble_tests::{bin, unique_prefix, workspace, Proc};
 use iceoryx2::prelude::*;
 use std::process::{Command, Stdio};

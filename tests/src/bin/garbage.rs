@@ -4,8 +4,8 @@
 //! For tests/tests/garbage.rs. Usage: garbage PREFIX SECONDS SEED
 //! Prints how many messages of each kind it sent.
 
-use babble::protocol::services::{self, CONTROL, DEMO, DEMO_OBSERVED, FK, IK, QUERY, STATE};
-use babble::protocol::*;
+use babble_protocol::services::{self, CONTROL, DEMO, DEMO_OBSERVED, FK, IK, QUERY, STATE};
+use babble_protocol::*;
 use iceoryx2::prelude::*;
 use std::time::{Duration, Instant};
 

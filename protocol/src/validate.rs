@@ -4,7 +4,7 @@
 //! loop validates states on its hot path).
 
 use super::messages::*;
-use super::{Text, MAX_DIM, MAX_JOINTS, PROTOCOL_VERSION};
+use crate::{Text, MAX_DIM, MAX_JOINTS, PROTOCOL_VERSION};
 use thiserror::Error;
 
 /// What the receiver knows about the robot (radians, metres).

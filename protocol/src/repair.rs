@@ -258,7 +258,7 @@ fn taggers<S: Service>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::protocol::services;
+    use crate::services;
 
     fn prefix(what: &str) -> String {
         format!("babble-unit-repair-{what}-{}", std::process::id())

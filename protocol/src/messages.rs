@@ -1,6 +1,6 @@
 //! Message layouts. Units: metres, radians, nanoseconds (CLOCK_MONOTONIC).
 
-use super::{Text, MAX_DIM, MAX_JOINTS, PROTOCOL_VERSION};
+use crate::{Text, MAX_DIM, MAX_JOINTS, PROTOCOL_VERSION};
 use iceoryx2::prelude::ZeroCopySend;
 
 /// What a joint command is for (the robot treats all alike; logs differ).

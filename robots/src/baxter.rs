@@ -1,5 +1,5 @@
 //! Baxter's left arm: forward kinematics of its published kinematic chain
-//! (`sim/robots/baxter_left_arm.json`, from RethinkRobotics/baxter_common
+//! (`robots/data/baxter_left_arm.json`, from RethinkRobotics/baxter_common
 //! 1.2.0), joint position and velocity limits. Kinematics only.
 //!
 //! URDF convention: each joint's transform is
@@ -11,7 +11,7 @@ use nalgebra::{DMatrix, DVector, Isometry3, Translation3, Unit, UnitQuaternion, 
 use serde::Deserialize;
 
 /// The chain shipped with babble-sim.
-pub const LEFT_ARM_JSON: &str = include_str!("../robots/baxter_left_arm.json");
+pub const LEFT_ARM_JSON: &str = include_str!("../data/baxter_left_arm.json");
 
 #[derive(Deserialize)]
 struct ChainFile {

@@ -1,13 +1,16 @@
-//! IPC protocol between `babbled`, the robot side and clients (feature `ipc`).
+//! babble-protocol: what `babbled`, its robot sides and its clients say to
+//! each other over iceoryx2, and how they find each other.
 //!
 //! Plain `#[repr(C)]` messages of fixed capacity (iceoryx2 zero-copy), each
 //! with an explicit type name and the protocol version. Raw messages are
 //! never trusted: [`validate`] is the one place that turns them into checked
 //! values. Service names and QoS are defined once, in [`services`].
 
+pub mod clock;
 pub mod messages;
 pub mod node_leftovers;
 pub mod repair;
+pub mod sd_notify;
 pub mod services;
 pub mod status_json;
 pub mod validate;
@@ -18,7 +21,7 @@ pub use validate::{ProtocolError, Valid};
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Bumped on any incompatible change of a message layout or meaning.
-/// 2: `Status` gained `strategy_event` (issue #4).
+/// Version 2 added `Status::strategy_event`.
 pub const PROTOCOL_VERSION: u32 = 2;
 /// Joint capacity of every message.
 pub const MAX_JOINTS: usize = 16;

@@ -210,7 +210,7 @@ mod tests {
     fn the_pid_is_the_third_u32_of_the_id() {
         assert_eq!(pid_of(id(4242, 3)), 4242);
         // The layout is iceoryx2's: check it on a real node.
-        let node = crate::protocol::services::node::<ipc::Service>("leftovers-test").unwrap();
+        let node = crate::services::node::<ipc::Service>("leftovers-test").unwrap();
         assert_eq!(pid_of(node.id().value()), std::process::id());
     }
 

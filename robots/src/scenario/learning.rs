@@ -1,0 +1,63 @@
+//! `[learning]` and `[extrinsic]`: the learning parameters, defaults for
+//! every key left out (babble's `LearningParams`).
+
+use super::file::{ExtrinsicSection, LearningSection};
+use super::problems::Problems;
+use babble::{LearningParams, Signal};
+
+pub(super) fn params(l: &LearningSection, x: &ExtrinsicSection, p: &mut Problems) -> LearningParams {
+    let mut learning = LearningParams::default();
+    macro_rules! take {
+        ($($k:ident),*) => { $( if let Some(v) = l.$k { learning.$k = v; } )* };
+    }
+    take!(
+        eta,
+        sigma,
+        sigma_by_range,
+        kappa,
+        radius,
+        lambda,
+        alpha,
+        window,
+        steps_per_goal,
+        samples_per_epoch,
+        replay,
+        replay_passes
+    );
+    macro_rules! take_x {
+        ($($k:ident),*) => { $( if let Some(v) = x.$k { learning.extrinsic.$k = v; } )* };
+    }
+    take_x!(
+        enabled,
+        w0,
+        wa,
+        baseline_epochs,
+        deterioration_tolerance,
+        max_epochs,
+        merge_distance_m
+    );
+    learning.step_length = l.step_length;
+    learning.w_eff_max = l.w_eff_max;
+    if let Some(t) = &l.trial_error {
+        match babble::params::TrialError::parse(t) {
+            Some(te) => learning.trial_error = te,
+            None => p.push(format!(
+                "learning.trial_error = \"{t}\": expected \"performance\" or \"exploratory\""
+            )),
+        }
+    }
+    if let Some(s) = &l.signal {
+        match s.parse::<Signal>() {
+            Ok(sig) => learning.signal = sig,
+            Err(e) => p.push(format!("learning.signal = \"{s}\": {e}")),
+        }
+    }
+    p.extend(learning.problems().into_iter().map(|e| {
+        if e.starts_with("extrinsic.") {
+            e
+        } else {
+            format!("learning.{e}")
+        }
+    }));
+    learning
+}
