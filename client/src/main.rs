@@ -278,9 +278,6 @@ fn fmt1(v: f64) -> String {
     }
 }
 
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
-}
 
 fn run(cli: Cli) -> Result<(), Failure> {
     let j = cli.json;
@@ -584,8 +581,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
             let wall = start.elapsed().as_secs_f64();
             lat.sort_by(f64::total_cmp);
             let (p50, p99, max) = (
-                percentile(&lat, 0.5),
-                percentile(&lat, 0.99),
+                babble::stats::quantile_sorted(&lat, 0.5),
+                babble::stats::quantile_sorted(&lat, 0.99),
                 lat[lat.len() - 1],
             );
             print(

@@ -6,11 +6,13 @@
 //!
 //! File layout: magic `BABBLOG\0` · version u32 LE · base generation u64 LE
 //! (the snapshot this log continues) · CRC-32 of those 20 bytes u32 LE;
-//! then records: payload length u32 LE · CRC-32 of the payload u32 LE ·
-//! payload (bincode 2, standard config). Reading stops at the first record
+//! then records, each framed by `babble::frame` with a u32 length
+//! (payload length u32 LE · CRC-32 of the payload u32 LE · payload, bincode
+//! 2 with the standard config). Reading stops at the first record
 //! that is short or fails its checksum: a crash mid-write leaves a partial
 //! last record, which is dropped (and cut off before appending again).
 
+use babble::frame::{self, LenWidth};
 use serde::{Deserialize, Serialize};
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Seek, SeekFrom, Write};
@@ -41,7 +43,7 @@ pub const MAGIC: [u8; 8] = *b"BABBLOG\0";
 pub const VERSION: u32 = 1;
 const HEADER: usize = 8 + 4 + 8 + 4;
 /// No record is larger (a demo goal or an observation is < 300 bytes).
-const MAX_RECORD: u32 = 1 << 20;
+const MAX_RECORD: u64 = 1 << 20;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Record {
@@ -148,17 +150,8 @@ pub fn read(path: &Path) -> Result<ReadLog, JournalError> {
     let base_gen = u64::from_le_bytes(bytes[12..20].try_into().unwrap());
     let mut at = HEADER;
     let mut records = Vec::new();
-    while at + 8 <= bytes.len() {
-        let len = u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap());
-        let crc = u32::from_le_bytes(bytes[at + 4..at + 8].try_into().unwrap());
-        let end = at + 8 + len as usize;
-        if len > MAX_RECORD || end > bytes.len() {
-            break;
-        }
-        let payload = &bytes[at + 8..end];
-        if crc32fast::hash(payload) != crc {
-            break;
-        }
+    while let Ok((payload, used)) = frame::decode(LenWidth::U32, &bytes[at..], MAX_RECORD) {
+        let end = at + used;
         match bincode::serde::decode_from_slice::<Record, _>(payload, bincode::config::standard()) {
             Ok((r, n)) if n == payload.len() => records.push(r),
             _ => break,
@@ -235,11 +228,7 @@ impl Journal {
         let payload = bincode::serde::encode_to_vec(r, bincode::config::standard())
             .map_err(|e| JournalError::Encode(e.to_string()))?;
         self.buf.clear();
-        self.buf
-            .extend_from_slice(&(payload.len() as u32).to_le_bytes());
-        self.buf
-            .extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
-        self.buf.extend_from_slice(&payload);
+        frame::encode(LenWidth::U32, &payload, &mut self.buf);
         self.file.write_all(&self.buf).map_err(io(&self.path))?;
         self.unsynced += 1;
         if self.unsynced >= self.policy.every || self.last_sync.elapsed() >= self.policy.interval {

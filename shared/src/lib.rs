@@ -10,6 +10,7 @@ pub mod arbf;
 pub mod associative;
 pub mod babbling;
 pub mod extrinsic;
+pub mod frame;
 pub mod grid;
 pub mod interest;
 pub mod llm;

@@ -15,17 +15,10 @@ pub struct FiveNumbers {
     pub lower_inner_fence: f64,
 }
 
-/// Quantile by linear interpolation between order statistics (Hyndman & Fan
-/// type 7, the default of R and numpy): h = (n − 1)p, interpolate between the
-/// ⌊h⌋-th and ⌈h⌉-th smallest values.
-fn quantile(sorted: &[f64], p: f64) -> f64 {
-    let h = (sorted.len() - 1) as f64 * p;
-    let lo = h.floor() as usize;
-    let hi = h.ceil() as usize;
-    sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
-}
+use crate::stats::quantile_sorted as quantile;
 
-/// The five-number summary (Eq. 4.4–4.5); `None` for an empty set or any
+/// The five-number summary (Eq. 4.4–4.5), quantiles of type 7
+/// ([`crate::stats::quantile_sorted`]); `None` for an empty set or any
 /// non-finite error.
 pub fn five_numbers(errors: &[f64]) -> Option<FiveNumbers> {
     if errors.is_empty() || errors.iter().any(|e| !e.is_finite()) {

@@ -1,22 +1,27 @@
 //! Learner persistence: a versioned, checksummed envelope around bincode 2.
 //!
 //! Layout: magic `BABBLE\0\x01` (8 bytes) · format version u32 LE · kind
-//! u32 LE · payload length u64 LE · CRC-32 of the payload u32 LE · payload.
+//! u32 LE · the payload framed by [`crate::frame`] with a u64 length
+//! (payload length u64 LE · CRC-32 of the payload u32 LE · payload).
+
+use crate::frame::{self, FrameError, LenWidth};
 
 use serde::{de::DeserializeOwned, Serialize};
 use thiserror::Error;
 
 pub const MAGIC: [u8; 8] = *b"BABBLE\0\x01";
-/// 2: the learner holds the exploration strategy (issue #4).
+/// Version 2 added the exploration strategy to the learner's state.
 pub const FORMAT_VERSION: u32 = 2;
-const HEADER: usize = 8 + 4 + 4 + 8 + 4;
+/// Magic, version and kind; the frame follows.
+const PREAMBLE: usize = 8 + 4 + 4;
+const HEADER: usize = PREAMBLE + LenWidth::U64.header();
 
 /// What a file holds, so that one kind is never loaded as another.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u32)]
 pub enum Kind {
     GoalBabbling = 1,
-    /// Associative Goal Babbling: solution branches and their OARBF (#5).
+    /// Associative Goal Babbling: solution branches and their OARBF.
     AssociativeGb = 2,
 }
 
@@ -53,9 +58,7 @@ pub fn encode<T: Serialize>(kind: Kind, value: &T) -> Result<Vec<u8>, PersistErr
     out.extend_from_slice(&MAGIC);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
     out.extend_from_slice(&(kind as u32).to_le_bytes());
-    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    out.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
-    out.extend_from_slice(&payload);
+    frame::encode(LenWidth::U64, &payload, &mut out);
     Ok(out)
 }
 
@@ -88,18 +91,16 @@ pub fn decode<T: DeserializeOwned>(kind: Kind, bytes: &[u8]) -> Result<T, Persis
             expected: kind as u32,
         });
     }
-    let len = u64::from_le_bytes(bytes[16..24].try_into().unwrap());
-    let expected = HEADER as u64 + len;
-    if (bytes.len() as u64) < expected {
-        return Err(PersistError::Truncated {
-            got: bytes.len(),
-            expected: expected.min(usize::MAX as u64) as usize,
-        });
-    }
-    let payload = &bytes[HEADER..expected as usize];
-    if crc32fast::hash(payload) != u32_at(24) {
-        return Err(PersistError::Checksum);
-    }
+    let payload = match frame::decode(LenWidth::U64, &bytes[PREAMBLE..], u64::MAX) {
+        Ok((payload, _)) => payload,
+        Err(FrameError::Short { need, .. }) => {
+            return Err(PersistError::Truncated {
+                got: bytes.len(),
+                expected: (PREAMBLE as u64 + need).min(usize::MAX as u64) as usize,
+            })
+        }
+        Err(FrameError::Checksum | FrameError::TooLong { .. }) => return Err(PersistError::Checksum),
+    };
     let (v, used) = bincode::serde::decode_from_slice(payload, bincode::config::standard())
         .map_err(|e| PersistError::Decode(e.to_string()))?;
     if used != payload.len() {

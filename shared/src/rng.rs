@@ -119,6 +119,62 @@ mod tests {
         assert_ne!(va, vc);
     }
 
+    /// The generator's published reference outputs: xoshiro256** from the
+    /// state [1, 2, 3, 4] (Blackman & Vigna's reference code) and
+    /// SplitMix64's first output from state 0. They pin the promise that
+    /// streams do not change: a checkpoint replays only if they hold.
+    #[test]
+    fn reference_vectors_of_the_published_generators() {
+        let mut r = Rng {
+            s: [1, 2, 3, 4],
+            spare: None,
+        };
+        let got: Vec<u64> = (0..10).map(|_| r.next_u64()).collect();
+        assert_eq!(
+            got,
+            [
+                11520,
+                0,
+                1509978240,
+                1215971899390074240,
+                1216172134540287360,
+                607988272756665600,
+                16172922978634559625,
+                8476171486693032832,
+                10595114339597558777,
+                2904607092377533576
+            ]
+        );
+        let mut state = 0u64;
+        assert_eq!(splitmix64(&mut state), 0xe220_a839_7b1d_cdaf);
+    }
+
+    /// babble's own derivations on top of them (seeding, sub-streams,
+    /// uniforms, normals, bounded integers), pinned bit for bit.
+    #[test]
+    fn streams_are_pinned() {
+        let mut a = Rng::seed(1);
+        let mut d = Rng::derive(1, &[2, 3]);
+        let got = [
+            a.next_u64(),
+            a.uniform().to_bits(),
+            a.normal().to_bits(),
+            a.normal().to_bits(),
+            a.below(1000) as u64,
+            d.next_u64(),
+        ];
+        assert_eq!(got, PINNED_STREAMS, "{got:#x?}");
+    }
+
+    const PINNED_STREAMS: [u64; 6] = [
+        0xb3f2_af6d_0fc7_10c5,
+        0x3fe0_a76a_b2c8_e6c9,
+        0xbff0_37e6_9664_d113,
+        0x3fea_618a_72b3_8c74,
+        0x2b9,
+        0x4452_35eb_4920_8248,
+    ];
+
     #[test]
     fn normal_moments() {
         let mut r = Rng::seed(1);

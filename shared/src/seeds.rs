@@ -57,5 +57,12 @@ mod tests {
         assert_eq!(pinned, PINNED, "{pinned:#x?}");
     }
 
-    const PINNED: [u64; 6] = [0, 0, 0, 0, 0, 0];
+    const PINNED: [u64; 6] = [
+        0x4a6c_792c_f755_5fbb,
+        0x4252_fd26_4527_6025,
+        0x88c8_85d0_f86b_2a2f,
+        0x1f2b_85d9_b76e_ca94,
+        0x5565_e4d6_a3ca_b3dd,
+        0xe1f3_b50e_54ab_4d2e,
+    ];
 }

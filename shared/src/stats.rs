@@ -20,6 +20,34 @@ pub fn rmse(errors: &[f64]) -> f64 {
     (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt()
 }
 
+/// Quantile `p` ∈ [0, 1] of sorted values by linear interpolation between
+/// order statistics (Hyndman & Fan type 7, the default of R and numpy):
+/// h = (n − 1)p, interpolated between the ⌊h⌋-th and ⌈h⌉-th smallest.
+/// Panics on an empty slice.
+pub fn quantile_sorted(sorted: &[f64], p: f64) -> f64 {
+    let h = (sorted.len() - 1) as f64 * p;
+    let lo = h.floor() as usize;
+    let hi = h.ceil() as usize;
+    sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
+}
+
+/// Quantile `p` of unsorted values (type 7, as [`quantile_sorted`]);
+/// `None` for an empty slice.
+pub fn quantile(v: &[f64], p: f64) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    Some(quantile_sorted(&s, p))
+}
+
+/// The median (the mean of the two middle values for an even count);
+/// `None` for an empty slice.
+pub fn median(v: &[f64]) -> Option<f64> {
+    quantile(v, 0.5)
+}
+
 pub fn mean(v: &[f64]) -> f64 {
     if v.is_empty() {
         return f64::NAN;
@@ -68,6 +96,18 @@ pub fn welch(a: &[f64], b: &[f64]) -> Option<TTest> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// numpy.quantile([3, 1, 4, 1, 5], [0, .25, .5, .9, 1]) =
+    /// [1, 1, 3, 4.6, 5]; the median of an even count is the middle mean.
+    #[test]
+    fn quantiles_match_numpy() {
+        let v = [3.0, 1.0, 4.0, 1.0, 5.0];
+        for (p, want) in [(0.0, 1.0), (0.25, 1.0), (0.5, 3.0), (0.9, 4.6), (1.0, 5.0)] {
+            assert!((quantile(&v, p).unwrap() - want).abs() < 1e-12, "{p}");
+        }
+        assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), Some(2.5));
+        assert_eq!(median(&[]), None);
+    }
 
     #[test]
     fn rmse_hand_computed() {

@@ -8,6 +8,7 @@
 //! (the sim's FK of the answers) over the goals queried, so that the times
 //! are compared at the accuracy they give. Run by bench/oarbf_query.sh.
 
+use babble::stats::{median, quantile_sorted};
 use babble::oarbf::Query;
 use babble::Signal;
 use babble_sim::assoc::learn;
@@ -89,15 +90,12 @@ fn main() {
                     }
                     allocs += ALLOCS.load(Ordering::Relaxed) - before;
                     lat.sort_by(f64::total_cmp);
-                    p50s[path].push(lat[lat.len() / 2]);
-                    p99s[path].push(lat[lat.len() * 99 / 100]);
+                    p50s[path].push(quantile_sorted(&lat, 0.5));
+                    p99s[path].push(quantile_sorted(&lat, 0.99));
                 }
             }
             babble::oarbf::set_portable_only(false);
-            let med = |v: &mut Vec<f64>| {
-                v.sort_by(f64::total_cmp);
-                v[2]
-            };
+            let med = |v: &mut Vec<f64>| median(v).expect("5 repeats");
             let (a50, a99, b50, b99) = (
                 med(&mut p50s[0]),
                 med(&mut p99s[0]),

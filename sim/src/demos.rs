@@ -406,22 +406,10 @@ fn phase(ms: &[&Metrics]) -> PhaseSummary {
     }
 }
 
-fn median(v: &mut [f64]) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    Some(if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    })
-}
 
 fn branch(bs: &[&Branch]) -> BranchSummary {
     let v: Vec<f64> = bs.iter().map(|b| b.end.val_rmse).collect();
-    let mut reached: Vec<f64> = bs
+    let reached: Vec<f64> = bs
         .iter()
         .filter_map(|b| b.samples_to_threshold.map(|s| s as f64))
         .collect();
@@ -432,7 +420,7 @@ fn branch(bs: &[&Branch]) -> BranchSummary {
         epochs_mean: stats::mean(&bs.iter().map(|b| b.epochs as f64).collect::<Vec<_>>()),
         samples_to_threshold_mean: (!reached.is_empty()).then(|| stats::mean(&reached)),
         reached_runs: reached.len(),
-        samples_to_threshold_median: median(&mut reached),
+        samples_to_threshold_median: stats::median(&reached),
         samples_to_threshold_runs: bs.iter().map(|b| b.samples_to_threshold).collect(),
     }
 }

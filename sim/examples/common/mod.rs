@@ -3,23 +3,11 @@
 
 use std::time::Instant;
 
-pub fn dist(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).powi(2))
-        .sum::<f64>()
-        .sqrt()
-}
+pub use babble::stats::{distance as dist, rmse};
 
-pub fn rmse(e: &[f64]) -> f64 {
-    (e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64).sqrt()
-}
-
-/// Sorted copy's value at fraction `p` (0 = min, 0.5 = median, 1 = max).
+/// Quantile `p` of `v` (0 = min, 0.5 = median, 1 = max; type 7).
 pub fn pct(v: &[f64], p: f64) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    s[((s.len() - 1) as f64 * p).round() as usize]
+    babble::stats::quantile(v, p).expect("values to summarise")
 }
 
 /// Passes over the goals per repeat.
