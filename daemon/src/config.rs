@@ -4,7 +4,7 @@
 //! default. One function, [`Settings::resolve`], checks every value.
 
 use anyhow::{bail, Context, Result};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 pub const DEFAULT_PREFIX: &str = "babble";
@@ -19,7 +19,7 @@ pub const DEFAULT_LOG_FSYNC_EVERY: u32 = 1000;
 pub const DEFAULT_LOG_FSYNC_MS: u64 = 50;
 
 /// How the daemon drives the robot.
-#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Deserialize, Serialize, Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {
     /// Fixed-rate control loop (`rate_hz`): what runs beside a robot.
@@ -28,35 +28,93 @@ pub enum Mode {
     Lockstep,
 }
 
-/// The configuration file as written. Every key is optional; unknown keys
-/// are errors (a misspelt key must not be silently ignored).
-#[derive(Deserialize, Debug, Default)]
+/// Every setting, declared once for both places it can be given: as a
+/// command-line flag (`--rate-hz 200`) and as a key of the configuration
+/// file (`rate_hz = 200.0`). Every one is optional; what is given on the
+/// command line wins over the file, and the file over the defaults of
+/// [`Settings`]. Unknown file keys are errors (a misspelt key must not be
+/// silently ignored).
+#[derive(clap::Args, Deserialize, Serialize, Debug, Default, Clone, PartialEq)]
 #[serde(deny_unknown_fields)]
-pub struct FileConfig {
-    /// Relative paths are relative to the configuration file's directory.
+pub struct Options {
+    /// Scenario file (robot limits, goals, learning parameters).
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub scenario: Option<PathBuf>,
+    /// Service-name prefix (one babble instance per prefix) [default: babble].
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub prefix: Option<String>,
+    /// Directory for checkpoints (created if missing) [default under systemd: $STATE_DIRECTORY].
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub state_dir: Option<PathBuf>,
+    /// Lockstep: one command, one state, as fast as the robot answers
+    /// (file: `mode = "lockstep"` or `"realtime"`).
+    #[arg(long = "lockstep", value_enum, num_args = 0, default_missing_value = "lockstep")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub mode: Option<Mode>,
+    /// Control-loop rate in real-time mode (Hz) [default: 100].
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub rate_hz: Option<f64>,
+    /// Real-time mode: run the control loop with SCHED_FIFO at this priority (1-99).
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub rt_priority: Option<i32>,
+    /// Real-time mode: wake this many µs before each loop deadline and poll
+    /// the clock for the rest (costs that much CPU per period; for machines
+    /// whose wake-up from idle is slow) [default: 0].
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub loop_spin_us: Option<u64>,
+    /// Real-time mode: lock all memory (mlockall).
+    #[arg(long, num_args = 0, default_missing_value = "true")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub mlockall: Option<bool>,
+    /// Real-time mode: settled when every joint is within this of the
+    /// target (rad) [default: 0.002] (file: `settle_tol_rad`).
+    #[arg(long = "settle-tol")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub settle_tol_rad: Option<f64>,
+    /// Real-time mode: ...for this long (s) [default: 0.05].
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub dwell_s: Option<f64>,
+    /// Seconds to wait for the robot before giving up [default: 10].
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub connect_timeout_s: Option<f64>,
+    /// Stop cleanly after this many epochs.
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub max_epochs: Option<u64>,
+    /// Start `babble-sim serve` on the same scenario and prefix as a child
+    /// (file: `spawn_sim = true`).
+    #[arg(long = "sim", num_args = 0, default_missing_value = "true")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub spawn_sim: Option<bool>,
+    /// On a clean stop, write the final status JSON here.
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub status_out: Option<PathBuf>,
+    /// fsync the sample log once this many records are unsynced [default: 1000]...
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub log_fsync_every: Option<u32>,
+    /// ...or once the last fsync is this many ms old [default: 50; 0: every record].
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub log_fsync_ms: Option<u64>,
 }
 
-impl FileConfig {
-    pub fn load(path: &Path) -> Result<FileConfig> {
+impl Options {
+    /// The configuration file at `path`; relative paths in it are relative
+    /// to its directory.
+    pub fn load(path: &Path) -> Result<Options> {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("reading configuration {}", path.display()))?;
-        let mut c: FileConfig = toml::from_str(&text).with_context(|| {
+        let mut c: Options = toml::from_str(&text).with_context(|| {
             format!(
                 "{}: not a valid babbled configuration (every key is listed in deploy/etc/babble/babbled.toml)",
                 path.display()
@@ -73,53 +131,81 @@ impl FileConfig {
         }
         Ok(c)
     }
+
+    /// These options over `lower`: each one given here replaces lower's.
+    pub fn over(&self, lower: &Options) -> Options {
+        let mut t = table(lower);
+        t.extend(table(self));
+        toml::Value::Table(t)
+            .try_into()
+            .expect("options re-read from their own serialization")
+    }
 }
 
-/// The same settings from the command line (`None` / `false` = not given).
-#[derive(Debug, Default)]
-pub struct CliSettings {
-    pub scenario: Option<PathBuf>,
-    pub prefix: Option<String>,
-    pub state_dir: Option<PathBuf>,
-    pub lockstep: bool,
-    pub rate_hz: Option<f64>,
-    pub rt_priority: Option<i32>,
-    pub loop_spin_us: Option<u64>,
-    pub mlockall: bool,
-    pub settle_tol: Option<f64>,
-    pub dwell_s: Option<f64>,
-    pub connect_timeout_s: Option<f64>,
-    pub max_epochs: Option<u64>,
-    pub sim: bool,
-    pub status_out: Option<PathBuf>,
-    pub log_fsync_every: Option<u32>,
-    pub log_fsync_ms: Option<u64>,
+fn table(o: &Options) -> toml::Table {
+    toml::Table::try_from(o).expect("options serialize to a TOML table")
 }
 
-/// Resolved, checked settings.
-#[derive(Debug, Clone)]
+fn default_prefix() -> String {
+    DEFAULT_PREFIX.into()
+}
+fn default_rate_hz() -> f64 {
+    DEFAULT_RATE_HZ
+}
+fn default_settle_tol() -> f64 {
+    DEFAULT_SETTLE_TOL_RAD
+}
+fn default_dwell_s() -> f64 {
+    DEFAULT_DWELL_S
+}
+fn default_connect_timeout_s() -> f64 {
+    DEFAULT_CONNECT_TIMEOUT_S
+}
+fn default_log_fsync_every() -> u32 {
+    DEFAULT_LOG_FSYNC_EVERY
+}
+fn default_log_fsync_ms() -> u64 {
+    DEFAULT_LOG_FSYNC_MS
+}
+fn lockstep_mode<'de, D: serde::Deserializer<'de>>(d: D) -> Result<bool, D::Error> {
+    Ok(Mode::deserialize(d)? == Mode::Lockstep)
+}
+
+/// Resolved, checked settings: [`Options`] with every default filled in.
+#[derive(Deserialize, Debug, Clone)]
 pub struct Settings {
     pub scenario: PathBuf,
+    #[serde(default = "default_prefix")]
     pub prefix: String,
     pub state_dir: PathBuf,
+    #[serde(rename = "mode", default, deserialize_with = "lockstep_mode")]
     pub lockstep: bool,
+    #[serde(default = "default_rate_hz")]
     pub rate_hz: f64,
     pub rt_priority: Option<i32>,
     /// The loop wakes this long before each deadline and polls the clock
     /// for the rest (µs; 0: it sleeps to the deadline).
+    #[serde(default)]
     pub loop_spin_us: u64,
+    #[serde(default)]
     pub mlockall: bool,
     /// Settled when every joint is within this of its target (rad).
+    #[serde(rename = "settle_tol_rad", default = "default_settle_tol")]
     pub settle_tol: f64,
     /// ...for this long (s).
+    #[serde(default = "default_dwell_s")]
     pub dwell_s: f64,
+    #[serde(default = "default_connect_timeout_s")]
     pub connect_timeout_s: f64,
     pub max_epochs: Option<u64>,
+    #[serde(rename = "spawn_sim", default)]
     pub sim: bool,
     pub status_out: Option<PathBuf>,
     /// fsync the sample log after this many records...
+    #[serde(default = "default_log_fsync_every")]
     pub log_fsync_every: u32,
     /// ...or once the last fsync is this old (ms; 0: every record).
+    #[serde(default = "default_log_fsync_ms")]
     pub log_fsync_ms: u64,
 }
 
@@ -135,52 +221,21 @@ impl Settings {
     /// `$STATE_DIRECTORY` (from `StateDirectory=`), used when neither names
     /// a state directory.
     pub fn resolve(
-        cli: CliSettings,
-        file: FileConfig,
+        cli: &Options,
+        file: &Options,
         state_directory: Option<PathBuf>,
     ) -> Result<Settings> {
-        let scenario = cli.scenario.or(file.scenario).context(
-            "no scenario: pass --scenario FILE or set `scenario = \"…\"` in the --config file",
-        )?;
-        let state_dir = cli
-            .state_dir
-            .or(file.state_dir)
-            .or(state_directory)
-            .context("no state directory: pass --state-dir DIR, set `state_dir` in the --config file, or run under systemd with StateDirectory=")?;
-        let lockstep = cli.lockstep || file.mode == Some(Mode::Lockstep);
-        let s = Settings {
-            scenario,
-            prefix: cli
-                .prefix
-                .or(file.prefix)
-                .unwrap_or_else(|| DEFAULT_PREFIX.into()),
-            state_dir,
-            lockstep,
-            rate_hz: cli.rate_hz.or(file.rate_hz).unwrap_or(DEFAULT_RATE_HZ),
-            rt_priority: cli.rt_priority.or(file.rt_priority),
-            loop_spin_us: cli.loop_spin_us.or(file.loop_spin_us).unwrap_or(0),
-            mlockall: cli.mlockall || file.mlockall.unwrap_or(false),
-            settle_tol: cli
-                .settle_tol
-                .or(file.settle_tol_rad)
-                .unwrap_or(DEFAULT_SETTLE_TOL_RAD),
-            dwell_s: cli.dwell_s.or(file.dwell_s).unwrap_or(DEFAULT_DWELL_S),
-            connect_timeout_s: cli
-                .connect_timeout_s
-                .or(file.connect_timeout_s)
-                .unwrap_or(DEFAULT_CONNECT_TIMEOUT_S),
-            max_epochs: cli.max_epochs.or(file.max_epochs),
-            sim: cli.sim || file.spawn_sim.unwrap_or(false),
-            status_out: cli.status_out.or(file.status_out),
-            log_fsync_every: cli
-                .log_fsync_every
-                .or(file.log_fsync_every)
-                .unwrap_or(DEFAULT_LOG_FSYNC_EVERY),
-            log_fsync_ms: cli
-                .log_fsync_ms
-                .or(file.log_fsync_ms)
-                .unwrap_or(DEFAULT_LOG_FSYNC_MS),
-        };
+        let mut given = cli.over(file);
+        if given.scenario.is_none() {
+            bail!("no scenario: pass --scenario FILE or set `scenario = \"…\"` in the --config file");
+        }
+        given.state_dir = given.state_dir.or(state_directory);
+        if given.state_dir.is_none() {
+            bail!("no state directory: pass --state-dir DIR, set `state_dir` in the --config file, or run under systemd with StateDirectory=");
+        }
+        let s: Settings = toml::Value::Table(table(&given))
+            .try_into()
+            .context("settings")?;
         s.check()?;
         Ok(s)
     }
@@ -251,7 +306,7 @@ impl Settings {
 mod tests {
     use super::*;
 
-    fn parse(text: &str) -> Result<FileConfig> {
+    fn parse(text: &str) -> Result<Options> {
         Ok(toml::from_str(text)?)
     }
 
@@ -261,11 +316,11 @@ mod tests {
             "scenario = \"/s.toml\"\nprefix = \"lab\"\nrate_hz = 50.0\nmode = \"realtime\"\n",
         )
         .unwrap();
-        let cli = CliSettings {
+        let cli = Options {
             rate_hz: Some(200.0),
             ..Default::default()
         };
-        let s = Settings::resolve(cli, file, Some("/var/lib/babble".into())).unwrap();
+        let s = Settings::resolve(&cli, &file, Some("/var/lib/babble".into())).unwrap();
         assert_eq!(s.scenario, PathBuf::from("/s.toml"));
         assert_eq!(s.prefix, "lab");
         assert_eq!(s.rate_hz, 200.0);
@@ -282,7 +337,7 @@ mod tests {
         assert!(parse("mode = \"fast\"\n").is_err());
         let with = |extra: &str| {
             let f = parse(&format!("scenario = \"/s\"\nstate_dir = \"/t\"\n{extra}")).unwrap();
-            Settings::resolve(CliSettings::default(), f, None)
+            Settings::resolve(&Options::default(), &f, None)
         };
         assert!(with("").is_ok());
         for bad in [
@@ -311,12 +366,12 @@ mod tests {
 
     #[test]
     fn missing_scenario_or_state_dir_says_how_to_give_one() {
-        let e = Settings::resolve(CliSettings::default(), FileConfig::default(), None)
+        let e = Settings::resolve(&Options::default(), &Options::default(), None)
             .unwrap_err()
             .to_string();
         assert!(e.contains("--scenario"), "{e}");
         let f = parse("scenario = \"/s\"").unwrap();
-        let e = Settings::resolve(CliSettings::default(), f, None)
+        let e = Settings::resolve(&Options::default(), &f, None)
             .unwrap_err()
             .to_string();
         assert!(e.contains("StateDirectory"), "{e}");
@@ -332,11 +387,11 @@ mod tests {
             "scenario = \"scenarios/a.toml\"\nstate_dir = \"/abs\"\n",
         )
         .unwrap();
-        let f = FileConfig::load(&p).unwrap();
+        let f = Options::load(&p).unwrap();
         assert_eq!(f.scenario.unwrap(), dir.join("scenarios/a.toml"));
         assert_eq!(f.state_dir.unwrap(), PathBuf::from("/abs"));
         std::fs::write(&p, "scenario = 3\n").unwrap();
-        let e = format!("{:#}", FileConfig::load(&p).unwrap_err());
+        let e = format!("{:#}", Options::load(&p).unwrap_err());
         assert!(e.contains("babbled.toml"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
