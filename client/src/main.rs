@@ -278,7 +278,6 @@ fn fmt1(v: f64) -> String {
     }
 }
 
-
 fn run(cli: Cli) -> Result<(), Failure> {
     let j = cli.json;
     if let Cmd::Completions { shell } = cli.cmd {

@@ -35,4 +35,3 @@ pub fn check_config(s: &Settings) -> Result<()> {
     );
     Ok(())
 }
-

@@ -70,7 +70,6 @@ impl Args {
     }
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -89,8 +88,11 @@ mod tests {
         assert_eq!(a.options.settle_tol_rad, Some(0.01));
         let none = parse(&[]);
         assert_eq!(none.options, Options::default());
-        let file: Options = toml::from_str("mode = \"realtime\"\nrate_hz = 50.0\nprefix = \"f\"").unwrap();
-        let merged = parse(&["--lockstep", "--rate-hz", "20"]).options.over(&file);
+        let file: Options =
+            toml::from_str("mode = \"realtime\"\nrate_hz = 50.0\nprefix = \"f\"").unwrap();
+        let merged = parse(&["--lockstep", "--rate-hz", "20"])
+            .options
+            .over(&file);
         assert_eq!(merged.mode, Some(crate::config::Mode::Lockstep));
         assert_eq!(merged.rate_hz, Some(20.0));
         assert_eq!(merged.prefix.as_deref(), Some("f"));

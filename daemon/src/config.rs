@@ -51,7 +51,12 @@ pub struct Options {
     pub state_dir: Option<PathBuf>,
     /// Lockstep: one command, one state, as fast as the robot answers
     /// (file: `mode = "lockstep"` or `"realtime"`).
-    #[arg(long = "lockstep", value_enum, num_args = 0, default_missing_value = "lockstep")]
+    #[arg(
+        long = "lockstep",
+        value_enum,
+        num_args = 0,
+        default_missing_value = "lockstep"
+    )]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mode: Option<Mode>,
     /// Control-loop rate in real-time mode (Hz) [default: 100].
@@ -227,7 +232,9 @@ impl Settings {
     ) -> Result<Settings> {
         let mut given = cli.over(file);
         if given.scenario.is_none() {
-            bail!("no scenario: pass --scenario FILE or set `scenario = \"…\"` in the --config file");
+            bail!(
+                "no scenario: pass --scenario FILE or set `scenario = \"…\"` in the --config file"
+            );
         }
         given.state_dir = given.state_dir.or(state_directory);
         if given.state_dir.is_none() {

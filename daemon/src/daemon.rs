@@ -10,13 +10,13 @@ use crate::queries::{control_answer, demo_verdict, Model, SharedModel, ToLoop};
 use crate::safety;
 use crate::session::{DemoTry, Event, HomeRefused, Session};
 use anyhow::{anyhow, Result};
+use babble::strategy::{DemoVerdict as Verdict, Mode};
 use babble_protocol::services::{self, STATUS};
 use babble_protocol::validate::Control;
 use babble_protocol::{
     answer, goal_flag, run_mode, verdict, DemoVerdict, Status, Text, MAX_DIM, MAX_JOINTS,
     PROTOCOL_VERSION,
 };
-use babble::strategy::{DemoVerdict as Verdict, Mode};
 use crossbeam::channel::{Receiver, Sender};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;

@@ -57,4 +57,3 @@ fn main() {
         std::process::exit(1);
     }
 }
-

@@ -73,4 +73,3 @@ pub fn recover_state(s: &Settings, sc: &Scenario) -> Result<Option<(Session, Sto
     }
     Ok(Some((sess, store)))
 }
-

@@ -1,8 +1,8 @@
 //! The daemon's life: the robot connection (lockstep or the real-time
 //! loop), the learner, the query thread, and the orderly stop.
 
-use crate::config::Settings;
 use crate::checkpoint::Store;
+use crate::config::Settings;
 use crate::daemon::{self, Daemon, Wiring};
 use crate::loopstats::LoopStats;
 use crate::queries::{self, Model};
@@ -246,4 +246,3 @@ fn ready_status(d: &Daemon, prefix: &str) -> String {
         d.sess.learner.samples(),
     )
 }
-

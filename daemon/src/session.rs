@@ -18,11 +18,11 @@
 
 use crate::learner::Learner;
 use babble::associative::AssociativeError;
-use babble_protocol::mode;
 use babble::stats::distance as dist;
 use babble::stats::rmse;
 use babble::strategy::DemoVerdict;
 use babble::GoalBabbling;
+use babble_protocol::mode;
 use std::collections::VecDeque;
 
 #[derive(Debug, Clone, Copy, PartialEq)]

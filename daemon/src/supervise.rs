@@ -54,4 +54,3 @@ pub fn spawn_sim(args: &Settings) -> Result<SimChild> {
     tracing::info!(pid = child.id(), "started babble-sim as the robot");
     Ok(SimChild(child))
 }
-

@@ -99,7 +99,9 @@ pub fn decode<T: DeserializeOwned>(kind: Kind, bytes: &[u8]) -> Result<T, Persis
                 expected: (PREAMBLE as u64 + need).min(usize::MAX as u64) as usize,
             })
         }
-        Err(FrameError::Checksum | FrameError::TooLong { .. }) => return Err(PersistError::Checksum),
+        Err(FrameError::Checksum | FrameError::TooLong { .. }) => {
+            return Err(PersistError::Checksum)
+        }
     };
     let (v, used) = bincode::serde::decode_from_slice(payload, bincode::config::standard())
         .map_err(|e| PersistError::Decode(e.to_string()))?;

@@ -11,8 +11,8 @@
 
 use babble::llm::Scratch;
 use babble::Signal;
-use babble_sim::experiment::learn_one;
 use babble_robots::scenario::Scenario;
+use babble_sim::experiment::learn_one;
 use k::prelude::*;
 
 mod common;

@@ -8,11 +8,11 @@
 //! (the sim's FK of the answers) over the goals queried, so that the times
 //! are compared at the accuracy they give. Run by bench/oarbf_query.sh.
 
-use babble::stats::{median, quantile_sorted};
 use babble::oarbf::Query;
+use babble::stats::{median, quantile_sorted};
 use babble::Signal;
-use babble_sim::assoc::learn;
 use babble_robots::scenario::Scenario;
+use babble_sim::assoc::learn;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;

@@ -1,6 +1,6 @@
 // Diagnostic: one (signal, run) of the experiment runner, with its curve.
-use babble_sim::experiment::run_one;
 use babble_robots::scenario::Scenario;
+use babble_sim::experiment::run_one;
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let sc = Scenario::load(std::path::Path::new(&a[1])).unwrap();

@@ -10,8 +10,8 @@
 
 use babble::oarbf::Query;
 use babble::Signal;
-use babble_sim::assoc::{in_branch, learn};
 use babble_robots::scenario::Scenario;
+use babble_sim::assoc::{in_branch, learn};
 use k::nalgebra::{Translation3, Vector3};
 use k::prelude::*;
 

@@ -3,11 +3,11 @@
 //! feeding one OARBF; then IK/FK through the OARBF feedback loop from every
 //! home posture on the training and test goals.
 
-use babble_robots::scenario::Scenario;
 use babble::associative::AssociativeGb;
 use babble::oarbf::Query;
 use babble::stats::{self, distance as dist};
 use babble::Signal;
+use babble_robots::scenario::Scenario;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::Serialize;

@@ -6,11 +6,11 @@
 //! intrinsic learning continues.
 
 use crate::experiment::errors_on;
-use babble_robots::scenario::Scenario;
 use babble::rng::Rng;
 use babble::stats::{self, distance as dist};
 use babble::strategy::{check_demo, DemoVerdict, ExtrinsicParams, Mode, StrategyEvent};
 use babble::{GoalBabbling, Signal};
+use babble_robots::scenario::Scenario;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -405,7 +405,6 @@ fn phase(ms: &[&Metrics]) -> PhaseSummary {
         goals_mean: stats::mean(&ms.iter().map(|m| m.goals as f64).collect::<Vec<_>>()),
     }
 }
-
 
 fn branch(bs: &[&Branch]) -> BranchSummary {
     let v: Vec<f64> = bs.iter().map(|b| b.end.val_rmse).collect();

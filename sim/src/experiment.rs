@@ -2,11 +2,11 @@
 //! interest-driven Goal Babbling against the scenario's robot model, one
 //! deterministic seed per (signal, run), all cores.
 
-use babble_robots::scenario::Scenario;
 use babble::rng::Rng;
 use babble::stats::distance as dist;
 use babble::stats::{self, TTest};
 use babble::{GoalBabbling, Signal};
+use babble_robots::scenario::Scenario;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::Serialize;

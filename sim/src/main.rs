@@ -1,7 +1,7 @@
 use anyhow::{bail, Context, Result};
 use babble::Signal;
-use babble_sim::experiment::{format_report, run_experiment};
 use babble_robots::scenario::Scenario;
+use babble_sim::experiment::{format_report, run_experiment};
 use clap::{Parser, Subcommand};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -253,7 +253,8 @@ fn main() -> Result<()> {
                 lockstep,
                 noise_m,
                 seed: sc.seed,
-                notifier: babble_protocol::sd_notify::Notifier::from_env().context("$NOTIFY_SOCKET")?,
+                notifier: babble_protocol::sd_notify::Notifier::from_env()
+                    .context("$NOTIFY_SOCKET")?,
             };
             babble_sim::serve::serve(&sc, &opt, &stop)?;
         }

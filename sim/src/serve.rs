@@ -13,12 +13,12 @@
 //! is logged and answered with the unchanged posture. A finite command beyond
 //! a joint limit is clamped to the limits (and logged).
 
-use babble_robots::scenario::Scenario;
 use anyhow::{anyhow, Result};
+use babble_protocol::clock::monotonic_ns;
 use babble_protocol::services::{self, COMMAND, STATE};
 use babble_protocol::validate::{validate, Joints, Limits, ProtocolError, Valid};
 use babble_protocol::{flags, JointCommand, RobotState};
-use babble_protocol::clock::monotonic_ns;
+use babble_robots::scenario::Scenario;
 use iceoryx2::port::listener::ListenerWaitError;
 use iceoryx2::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};

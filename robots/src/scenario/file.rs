@@ -126,4 +126,3 @@ pub(super) struct LearningSection {
     pub(super) trial_error: Option<String>,
     pub(super) w_eff_max: Option<f64>,
 }
-

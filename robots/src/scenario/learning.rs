@@ -5,7 +5,11 @@ use super::file::{ExtrinsicSection, LearningSection};
 use super::problems::Problems;
 use babble::{LearningParams, Signal};
 
-pub(super) fn params(l: &LearningSection, x: &ExtrinsicSection, p: &mut Problems) -> LearningParams {
+pub(super) fn params(
+    l: &LearningSection,
+    x: &ExtrinsicSection,
+    p: &mut Problems,
+) -> LearningParams {
     let mut learning = LearningParams::default();
     macro_rules! take {
         ($($k:ident),*) => { $( if let Some(v) = l.$k { learning.$k = v; } )* };

@@ -1,0 +1,253 @@
+use super::*;
+
+/// Eight training goals on a line 0.1 m apart, errors 1..8 mm: Q1 2.75,
+/// Q3 6.25 (type 7), IQR 3.5, E_thr = 11.5 mm.
+fn setup(enabled: bool) -> (Strategy, Vec<Vec<f64>>) {
+    let positions: Vec<Vec<f64>> = (0..8).map(|i| vec![i as f64 * 0.1, 0.0]).collect();
+    let mut s = Strategy::new(
+        8,
+        ExtrinsicParams {
+            enabled,
+            baseline_epochs: 2,
+            deterioration_tolerance: 0.0,
+            max_epochs: 50,
+            ..Default::default()
+        },
+    );
+    let errs: Vec<f64> = (1..=8).map(|k| k as f64 * 1e-3).collect();
+    s.end_epoch(&positions, &errs, 1);
+    s.end_epoch(&positions, &errs, 2);
+    (s, positions)
+}
+
+fn demo(s: &mut Strategy, pos: &mut Vec<Vec<f64>>, g: &[f64], e: f64, epoch: u64) -> DemoVerdict {
+    let (v, a) = s.judge_demo(pos, g, e);
+    if a == DemoAction::AddGoal {
+        pos.push(g.to_vec());
+    }
+    if let DemoVerdict::Novel { goal, .. } = v {
+        s.after_novel_demo(pos, goal, a == DemoAction::AddGoal, e, epoch);
+    }
+    v
+}
+
+#[test]
+fn threshold_is_the_upper_inner_fence() {
+    let (s, _) = setup(true);
+    assert!((s.e_thr().unwrap() - 11.5e-3).abs() < 1e-15);
+}
+
+#[test]
+fn no_statistics_before_the_first_epoch() {
+    let mut s = Strategy::new(2, ExtrinsicParams::default());
+    let (v, a) = s.judge_demo(&[vec![0.0, 0.0], vec![0.1, 0.0]], &[0.5, 0.5], 0.1);
+    assert_eq!((v, a), (DemoVerdict::NoStatistics, DemoAction::Nothing));
+    assert!(matches!(
+        s.take_events()[..],
+        [StrategyEvent::DemoNoStatistics { .. }]
+    ));
+}
+
+#[test]
+fn known_demo_exploits_and_stays_intrinsic() {
+    let (mut s, mut pos) = setup(true);
+    let v = demo(&mut s, &mut pos, &[0.35, 0.0], 5e-3, 2);
+    assert!(matches!(
+        v,
+        DemoVerdict::Known {
+            merged_into: None,
+            ..
+        }
+    ));
+    assert_eq!(pos.len(), 8, "nothing is learned for a known goal");
+    assert_eq!(s.mode(), &Mode::Intrinsic);
+    assert!(matches!(
+        s.take_events()[..],
+        [StrategyEvent::DemoKnown { .. }]
+    ));
+}
+
+#[test]
+fn novel_demo_enters_extrinsic_with_frozen_threshold_and_auxiliary_goals() {
+    let (mut s, mut pos) = setup(true);
+    // 0.96 m: d_min 0.26, r 0.1 → k = 2·round(2.6) = 6 auxiliary goals.
+    let v = demo(&mut s, &mut pos, &[0.96, 0.0], 0.2, 2);
+    let DemoVerdict::Novel {
+        goal, nnd, merged, ..
+    } = v
+    else {
+        panic!("{v:?}")
+    };
+    assert_eq!((goal, nnd, merged), (8, 1.0, false));
+    let Mode::Extrinsic(ep) = s.mode().clone() else {
+        panic!()
+    };
+    assert!((ep.e_thr_m - 11.5e-3).abs() < 1e-15);
+    assert_eq!(
+        ep.baseline_rmse_m,
+        rmse(&(1..=8).map(|k| k as f64 * 1e-3).collect::<Vec<_>>())
+    );
+    let pmf = s.pmf().unwrap();
+    assert_eq!(pmf.novel, vec![8]);
+    assert_eq!(pmf.auxiliary, vec![2, 3, 4, 5, 6, 7]);
+    assert_eq!(pmf.trained, (0..8).collect::<Vec<_>>());
+    assert!(!s.is_train(8) && s.is_demo(8));
+    let ev = s.take_events();
+    assert!(matches!(
+        ev[0],
+        StrategyEvent::DemoNovel { joined: false, .. }
+    ));
+    assert!(matches!(
+        ev[1],
+        StrategyEvent::ExtrinsicEntered { epoch: 2, .. }
+    ));
+    // Better errors on G_train do not move the frozen E_thr.
+    let mut errs = vec![1e-4; 8];
+    errs.push(0.05);
+    s.end_epoch(&pos, &errs, 3);
+    assert_eq!(s.e_thr(), Some(ep.e_thr_m));
+    assert!(matches!(s.mode(), Mode::Extrinsic(_)));
+}
+
+#[test]
+fn extrinsic_ends_when_nothing_is_novel_and_new_goals_join() {
+    let (mut s, mut pos) = setup(true);
+    demo(&mut s, &mut pos, &[0.95, 0.0], 0.2, 2);
+    s.take_events();
+    let mut errs: Vec<f64> = (1..=8).map(|k| k as f64 * 1e-3).collect();
+    errs.push(0.011);
+    s.end_epoch(&pos, &errs, 7);
+    assert_eq!(s.mode(), &Mode::Intrinsic);
+    assert!(s.pmf().is_none() && s.is_train(8));
+    assert_eq!(
+        s.take_events(),
+        vec![StrategyEvent::ExtrinsicCompleted {
+            epoch: 7,
+            epochs: 5,
+            joined: vec![8]
+        }]
+    );
+}
+
+#[test]
+fn deterioration_switches_back_and_recovery_resumes_or_ends() {
+    let (mut s, mut pos) = setup(true);
+    demo(&mut s, &mut pos, &[0.95, 0.0], 0.2, 2);
+    s.take_events();
+    let mut bad: Vec<f64> = vec![0.02; 8];
+    bad.push(0.1);
+    s.end_epoch(&pos, &bad, 3);
+    assert!(matches!(
+        s.mode(),
+        Mode::Recovering(Episode {
+            switch_backs: 1,
+            ..
+        })
+    ));
+    assert!(s.is_train(8), "new goals join G_train on the switch back");
+    assert!(s.pmf().is_none(), "intrinsic selection while recovering");
+    assert!(matches!(
+        s.take_events()[..],
+        [StrategyEvent::SwitchedBack { epoch: 3, .. }]
+    ));
+    // Still bad: stay.
+    s.end_epoch(&pos, &bad, 4);
+    assert!(matches!(s.mode(), Mode::Recovering(_)));
+    // Recovered on G_train, goal 8 still novel: resume.
+    let mut ok: Vec<f64> = (1..=8).map(|k| k as f64 * 1e-3).collect();
+    ok.push(0.05);
+    s.end_epoch(&pos, &ok, 5);
+    assert!(matches!(s.mode(), Mode::Extrinsic(_)));
+    assert_eq!(s.pmf().unwrap().novel, vec![8]);
+    assert!(matches!(
+        s.take_events()[..],
+        [StrategyEvent::ExtrinsicResumed { epoch: 5, .. }]
+    ));
+    // Deteriorate again, then recover with nothing novel: episode over.
+    s.end_epoch(&pos, &bad, 6);
+    *ok.last_mut().unwrap() = 0.001;
+    s.end_epoch(&pos, &ok, 7);
+    assert_eq!(s.mode(), &Mode::Intrinsic);
+    let ev = s.take_events();
+    assert!(
+        matches!(
+            ev[..],
+            [
+                StrategyEvent::SwitchedBack { .. },
+                StrategyEvent::RecoveryCompleted {
+                    epoch: 7,
+                    epochs: 5
+                }
+            ]
+        ),
+        "{ev:?}"
+    );
+}
+
+#[test]
+fn episode_cap_gives_up_on_unreachable_goals() {
+    let (mut s, mut pos) = setup(true);
+    demo(&mut s, &mut pos, &[0.95, 0.0], 0.2, 2);
+    let mut errs: Vec<f64> = (1..=8).map(|k| k as f64 * 1e-3).collect();
+    errs.push(0.2);
+    for e in 3..52 {
+        s.end_epoch(&pos, &errs, e);
+        assert!(matches!(s.mode(), Mode::Extrinsic(_)), "epoch {e}");
+    }
+    s.end_epoch(&pos, &errs, 52);
+    assert_eq!(s.mode(), &Mode::Intrinsic);
+    assert!(s
+        .take_events()
+        .iter()
+        .any(|e| matches!(e, StrategyEvent::ExtrinsicAbandoned { epochs: 50, .. })));
+}
+
+#[test]
+fn duplicates_merge_and_a_novel_training_goal_has_no_auxiliaries() {
+    let (mut s, mut pos) = setup(true);
+    let v = demo(&mut s, &mut pos, &[0.3004, 0.0], 0.05, 2);
+    assert!(
+        matches!(
+            v,
+            DemoVerdict::Novel {
+                goal: 3,
+                merged: true,
+                ..
+            }
+        ),
+        "{v:?}"
+    );
+    assert_eq!(pos.len(), 8, "not added twice");
+    let pmf = s.pmf().unwrap();
+    assert_eq!(pmf.novel, vec![3]);
+    assert!(pmf.auxiliary.is_empty());
+    let ev = s.take_events();
+    assert!(matches!(ev[0], StrategyEvent::DemoMerged { into: 3, .. }));
+    // A second novel demo during the phase joins the novel set.
+    demo(&mut s, &mut pos, &[-0.2, 0.0], 0.1, 2);
+    assert_eq!(s.pmf().unwrap().novel, vec![3, 8]);
+    assert_eq!(s.pmf().unwrap().auxiliary, vec![0, 1, 2, 4]);
+}
+
+#[test]
+fn disabled_scheme_joins_novel_goals_at_once() {
+    let (mut s, mut pos) = setup(false);
+    demo(&mut s, &mut pos, &[0.95, 0.0], 0.2, 2);
+    assert_eq!(s.mode(), &Mode::Intrinsic);
+    assert!(s.is_train(8) && s.pmf().is_none());
+}
+
+#[test]
+fn demo_checks() {
+    let ws = [[-1.0, 1.0], [0.0, 1.0]];
+    assert!(check_demo(&[0.5, 0.5], 2, Some(&ws)).is_ok());
+    assert!(check_demo(&[0.5], 2, None)
+        .unwrap_err()
+        .contains("1 coordinates"));
+    assert!(check_demo(&[f64::NAN, 0.5], 2, None)
+        .unwrap_err()
+        .contains("non-finite"));
+    assert!(check_demo(&[0.5, -0.5], 2, Some(&ws))
+        .unwrap_err()
+        .contains("outside the workspace"));
+}
