@@ -1,0 +1,46 @@
+//! `plot --out FILE.svg|png [--what curve|interest|goals]`.
+
+use crate::cli::PlotWhat;
+use crate::conn::Conn;
+use crate::output::print;
+use crate::{plot, Failure};
+use babble_protocol::{op, Status};
+use serde_json::json;
+use std::path::Path;
+
+pub fn run(c: &mut Conn, st: &Status, out: &Path, what: PlotWhat, j: bool) -> Result<(), Failure> {
+    let dim = st.dim as usize;
+    let (series, n) = match what {
+        PlotWhat::Curve => {
+            let curve = c.paged(op::CURVE, 3)?;
+            let n = curve.len();
+            plot::curve(out, &curve).map_err(|e| Failure::Rejected(format!("plot: {e}")))?;
+            ("curve", n)
+        }
+        PlotWhat::Interest | PlotWhat::Goals => {
+            if dim != 2 {
+                return Err(Failure::Usage(format!(
+                    "plot --what interest|goals draws 2-D task spaces; this robot has {dim}"
+                )));
+            }
+            let info = c.paged(op::GOAL_INFO, dim + 3)?;
+            let n = info.len();
+            plot::goals(out, &info, what == PlotWhat::Interest)
+                .map_err(|e| Failure::Rejected(format!("plot: {e}")))?;
+            (
+                if what == PlotWhat::Interest {
+                    "interest"
+                } else {
+                    "goals"
+                },
+                n,
+            )
+        }
+    };
+    print(
+        j,
+        &json!({"out": out.display().to_string(), "what": series, "points": n}),
+        &format!("wrote {} ({series}, {n} points)", out.display()),
+    );
+    Ok(())
+}
