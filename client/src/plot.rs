@@ -119,6 +119,22 @@ pub fn goals(out: &Path, info: &[Vec<f64>], interest: bool) -> R {
     render!(out, (720, 640), |root| goals_on(root, info, interest))
 }
 
+/// Margin, label areas and legend strip of the goal plots (pixels).
+const MARGIN: u32 = 12;
+const X_LABELS: u32 = 40;
+const Y_LABELS: u32 = 60;
+const LEGEND: u32 = 140;
+
+/// The data ranges widened about their centres so that a metre is as many
+/// pixels along x as along y on a `pw` × `ph` plotting area.
+pub fn equal_scale(x: (f64, f64), y: (f64, f64), pw: u32, ph: u32) -> ((f64, f64), (f64, f64)) {
+    let (dx, dy) = ((x.1 - x.0).max(1e-9), (y.1 - y.0).max(1e-9));
+    let per_px = (dx / pw as f64).max(dy / ph as f64);
+    let (cx, cy) = (0.5 * (x.0 + x.1), 0.5 * (y.0 + y.1));
+    let (hx, hy) = (0.5 * per_px * pw as f64, 0.5 * per_px * ph as f64);
+    ((cx - hx, cx + hx), (cy - hy, cy + hy))
+}
+
 fn goals_on<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     info: &[Vec<f64>],
@@ -128,26 +144,38 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE)?;
-    let (xs, ys): (Vec<f64>, Vec<f64>) = info.iter().map(|g| (g[0], g[1])).unzip();
-    let pad = 0.05;
-    let (x0, x1) = (
-        xs.iter().copied().fold(f64::INFINITY, f64::min) - pad,
-        xs.iter().copied().fold(f64::NEG_INFINITY, f64::max) + pad,
-    );
-    let (y0, y1) = (
-        ys.iter().copied().fold(f64::INFINITY, f64::min) - pad,
-        ys.iter().copied().fold(f64::NEG_INFINITY, f64::max) + pad,
-    );
     let title = if interest {
         "interest per goal (selection score)"
     } else {
         "goal sets"
     };
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
+    let area = root.titled(title, ("sans-serif", 22))?;
+    // The legend has a strip of its own, so it never covers a goal.
+    let (w, _) = area.dim_in_pixel();
+    let (plot_area, legend_area) = if interest {
+        (area, None)
+    } else {
+        let (a, b) = area.split_horizontally(w.saturating_sub(LEGEND));
+        (a, Some(b))
+    };
+    let (aw, ah) = plot_area.dim_in_pixel();
+    let (pw, ph) = (
+        aw.saturating_sub(2 * MARGIN + Y_LABELS).max(1),
+        ah.saturating_sub(2 * MARGIN + X_LABELS).max(1),
+    );
+    let (xs, ys): (Vec<f64>, Vec<f64>) = info.iter().map(|g| (g[0], g[1])).unzip();
+    let pad = 0.05;
+    let lo_hi = |v: &[f64]| {
+        (
+            v.iter().copied().fold(f64::INFINITY, f64::min) - pad,
+            v.iter().copied().fold(f64::NEG_INFINITY, f64::max) + pad,
+        )
+    };
+    let ((x0, x1), (y0, y1)) = equal_scale(lo_hi(&xs), lo_hi(&ys), pw, ph);
+    let mut chart = ChartBuilder::on(&plot_area)
+        .margin(MARGIN)
+        .x_label_area_size(X_LABELS)
+        .y_label_area_size(Y_LABELS)
         .build_cartesian_2d(x0..x1, y0..y1)?;
     chart
         .configure_mesh()
@@ -190,26 +218,59 @@ where
             }),
             ("novel", BLACK, |f| f & goal_flag::NOVEL != 0),
         ];
-        for (name, color, pick) in sets {
+        for (k, (name, color, pick)) in sets.into_iter().enumerate() {
             let pts: Vec<(f64, f64)> = info
                 .iter()
                 .filter(|g| pick(g[2] as u32))
                 .map(|g| (g[0], g[1]))
                 .collect();
-            chart
-                .draw_series(
-                    pts.into_iter()
-                        .map(move |p| Circle::new(p, 7, color.filled())),
-                )?
-                .label(name)
-                .legend(move |(x, y)| Circle::new((x + 10, y), 5, color.filled()));
+            chart.draw_series(
+                pts.into_iter()
+                    .map(move |p| Circle::new(p, 7, color.filled())),
+            )?;
+            if let Some(l) = &legend_area {
+                let y = (MARGIN + 10 + 24 * k as u32) as i32;
+                l.draw(&Circle::new((16, y), 6, color.filled()))?;
+                l.draw(&Text::new(name, (30, y - 8), ("sans-serif", 15)))?;
+            }
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()?;
     }
     root.present()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::equal_scale;
+
+    #[test]
+    fn equal_scale_gives_one_metre_per_pixel_count_on_both_axes() {
+        let ((x0, x1), (y0, y1)) = equal_scale((-1.0, 1.0), (0.0, 0.5), 500, 400);
+        assert!(((x1 - x0) / 500.0 - (y1 - y0) / 400.0).abs() < 1e-12);
+        // Nothing of the data range is cut off, and it stays centred.
+        assert!(x0 <= -1.0 && x1 >= 1.0 && y0 <= 0.0 && y1 >= 0.5);
+        assert!((x0 + x1).abs() < 1e-12 && (y0 + y1 - 0.5).abs() < 1e-12);
+    }
+}
+
+#[cfg(test)]
+mod render_tests {
+    /// Draws a goal plot to look at (kept out of CI's way in /tmp).
+    #[test]
+    fn draws_goal_sets() {
+        let mut info = Vec::new();
+        for i in 0..30 {
+            let a = i as f64 * 0.1;
+            info.push(vec![0.8 * a.cos(), 0.4 + 0.3 * a.sin(), 1.0, 0.5, 0.01]);
+        }
+        info.push(vec![0.9, 0.9, 8.0 + 16.0, 0.5, 0.01]);
+        let out = std::env::temp_dir().join(format!("babble-plot-{}.png", std::process::id()));
+        super::goals(&out, &info, false).unwrap();
+        let keep = std::env::var_os("BABBLE_KEEP_PLOT").is_some();
+        if !keep {
+            std::fs::remove_file(&out).unwrap();
+        } else {
+            eprintln!("{}", out.display());
+        }
+    }
 }
