@@ -57,13 +57,11 @@ pub fn before_connecting(cmd: &Cmd) -> Result<(), Failure> {
                 branch_name(n)?;
             }
         }
-        Cmd::Plot { out, .. } => {
-            if plot::Format::of(out).is_none() {
-                return Err(Failure::Usage(format!(
-                    "--out {}: babblectl writes SVG or PNG; name the file *.svg or *.png",
-                    out.display()
-                )));
-            }
+        Cmd::Plot { out, .. } if plot::Format::of(out).is_none() => {
+            return Err(Failure::Usage(format!(
+                "--out {}: babblectl writes SVG or PNG; name the file *.svg or *.png",
+                out.display()
+            )));
         }
         _ => {}
     }

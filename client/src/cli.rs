@@ -155,4 +155,3 @@ pub fn posture(s: &str) -> Result<Posture, String> {
         .collect::<Result<Vec<_>, _>>()
         .map(Posture)
 }
-

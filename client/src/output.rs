@@ -3,7 +3,9 @@
 //! (JSON), never as NaN.
 
 use crate::Failure;
-use babble_protocol::{answer, solver, status_json, ControlAnswer, KinematicsAnswer, Status, MAX_DIM, MAX_JOINTS};
+use babble_protocol::{
+    answer, solver, status_json, ControlAnswer, KinematicsAnswer, Status, MAX_DIM, MAX_JOINTS,
+};
 use serde_json::{json, Value};
 
 pub fn kin_json(a: &KinematicsAnswer) -> Value {
@@ -79,7 +81,13 @@ pub fn status_text(s: &Status) -> String {
 pub fn vector(v: &[f64]) -> String {
     let parts: Vec<String> = v
         .iter()
-        .map(|x| if x.is_finite() { format!("{x:?}") } else { "-".into() })
+        .map(|x| {
+            if x.is_finite() {
+                format!("{x:?}")
+            } else {
+                "-".into()
+            }
+        })
         .collect();
     format!("[{}]", parts.join(", "))
 }
@@ -115,4 +123,3 @@ pub fn control_done(j: bool, a: ControlAnswer) -> Result<(), Failure> {
     print(j, &doc, &a.reason.as_string());
     Ok(())
 }
-

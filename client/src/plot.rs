@@ -208,7 +208,8 @@ where
             )
         }))?;
     } else {
-        let sets: [(&str, RGBColor, fn(u32) -> bool); 4] = [
+        type GoalSet = (&'static str, RGBColor, fn(u32) -> bool);
+        let sets: [GoalSet; 4] = [
             ("training", GREEN, |f| {
                 f & goal_flag::TRAIN != 0 && f & (goal_flag::NOVEL | goal_flag::AUXILIARY) == 0
             }),

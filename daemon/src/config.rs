@@ -256,7 +256,8 @@ impl Settings {
                 self.prefix
             );
         }
-        if !self.lockstep && !(self.rate_hz > 0.0 && self.rate_hz <= 10_000.0) {
+        let rate_ok = self.rate_hz > 0.0 && self.rate_hz <= 10_000.0;
+        if !self.lockstep && !rate_ok {
             bail!("rate_hz {}: must lie in (0, 10000] Hz", self.rate_hz);
         }
         if let Some(p) = self.rt_priority {

@@ -148,7 +148,12 @@ impl Scratches {
 
 pub type SharedModel = Arc<ArcSwap<Model>>;
 
-/// Requests the loop must handle (it owns the learner).
+/// A demonstration request waiting for its verdict.
+type DemoRequest = ActiveRequest<ipc::Service, Position, (), DemoVerdict, ()>;
+
+/// Requests the loop must handle (it owns the learner). Sent by value
+/// through a channel; boxing the larger variant would allocate per request.
+#[allow(clippy::large_enum_variant)]
 pub enum ToLoop {
     Control(Control, Sender<ControlAnswer>),
     Demo {
@@ -463,10 +468,7 @@ pub fn run(
         workspace: &workspace,
     };
     let mut scratch = Scratches::new(joint_limits.len(), workspace.len());
-    let mut waiting: Vec<(
-        u64,
-        ActiveRequest<ipc::Service, Position, (), DemoVerdict, ()>,
-    )> = Vec::new();
+    let mut waiting: Vec<(u64, DemoRequest)> = Vec::new();
     let mut next_id = 1u64;
     while !stop.load(Ordering::Relaxed) {
         match wake.timed_wait(|_| {}, Duration::from_millis(10)) {

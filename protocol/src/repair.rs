@@ -362,7 +362,7 @@ mod tests {
                 nodes: vec![other.id().value()]
             }
         );
-        let e = services::event(&node, &p, "x").err().expect("refused");
+        let e = services::event(&node, &p, "x").expect_err("refused");
         assert!(
             e.contains("may be alive hold it") && e.contains(&f.display().to_string()),
             "{e}"

@@ -141,6 +141,9 @@ pub enum Valid {
     Control(Control),
 }
 
+// Plain data, copied out of shared memory: boxing the large variant would
+// allocate on the query path.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Control {
     Pause,

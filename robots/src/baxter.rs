@@ -271,7 +271,7 @@ mod tests {
         let home = vec![-0.17, -0.25, -0.12, 0.93, -0.71, 1.72, 0.61];
         let mut x = [0.0; 3];
         a.fk(&[0.3, -0.5, 0.2, 1.2, 0.1, 1.0, 0.0], &mut x);
-        assert!(a.reach_residual(&x, &[home.clone()]) < 1e-5);
+        assert!(a.reach_residual(&x, std::slice::from_ref(&home)) < 1e-5);
         assert!(a.reach_residual(&[3.0, 3.0, 3.0], &[home]) > 1.0);
     }
 

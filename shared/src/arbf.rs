@@ -1,4 +1,4 @@
-//! Offline associative RBF baseline (thesis §5.4, after its ref. [40]) —
+//! Offline associative RBF baseline (thesis §5.4, after its ref. \[40\]) —
 //! **only a comparison for the OARBF**, never used for learning: a fixed
 //! number of units with k-means centres over stored samples, output weights
 //! fitted in batch (ridge least squares on the stored samples). The fitted

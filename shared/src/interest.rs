@@ -1,6 +1,6 @@
 //! Per-goal performance errors and the signals derived from them
 //! (§3.2, Eq. 3.1–3.3; competence [Baranes & Oudeyer]; learning progress
-//! [Oudeyer]). Errors are distances in metres.
+//! (Oudeyer)). Errors are distances in metres.
 
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
@@ -16,7 +16,7 @@ impl GoalErrors {
     /// `window` is n of Eq. 3.2 (even, ≥ 2).
     pub fn new(goals: usize, window: usize) -> Self {
         assert!(
-            window >= 2 && window % 2 == 0,
+            window >= 2 && window.is_multiple_of(2),
             "window must be even and >= 2"
         );
         GoalErrors {
@@ -115,7 +115,7 @@ pub enum Competence {
     Forgetting,
     /// Competence [Baranes & Oudeyer]: |Prog|, the size of the change.
     Change,
-    /// Learning progress [Oudeyer]: max(0, −Prog), the error decrease.
+    /// Learning progress (Oudeyer): max(0, −Prog), the error decrease.
     LearningProgress,
 }
 

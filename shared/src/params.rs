@@ -115,7 +115,7 @@ impl LearningParams {
         if !self.alpha.is_finite() {
             p.push(format!("alpha = {}: must be finite", self.alpha));
         }
-        if self.window < 2 || self.window % 2 != 0 {
+        if self.window < 2 || !self.window.is_multiple_of(2) {
             p.push(format!("window = {}: must be even and >= 2", self.window));
         }
         if self.steps_per_goal == 0 {

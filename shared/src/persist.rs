@@ -168,7 +168,7 @@ mod tests {
             );
         }
         // Same future: RNG, noise and path state came along.
-        let xa = fk(&a.command().to_vec());
+        let xa = fk(a.command());
         a.observe(&xa).unwrap();
         b.observe(&xa).unwrap();
         for _ in 0..100 {

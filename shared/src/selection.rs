@@ -21,7 +21,7 @@ pub enum Signal {
     Interest,
     /// Competence [Baranes & Oudeyer]: |Prog|, arg-max.
     Competence,
-    /// Learning progress [Oudeyer]: max(0, −Prog), arg-max.
+    /// Learning progress (Oudeyer): max(0, −Prog), arg-max.
     Progress,
     /// λ·RE + (1−λ)·competence, Table 3.4.3.
     InterestCompetence,
@@ -290,7 +290,7 @@ mod tests {
             .sum();
         let mut rng = Rng::seed(11);
         let draws = 100_000;
-        let mut counts = vec![0usize; 5];
+        let mut counts = [0usize; 5];
         for _ in 0..draws {
             counts[s.select(&e, Some(current), &mut rng)] += 1;
         }

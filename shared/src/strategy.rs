@@ -377,7 +377,7 @@ impl Strategy {
     /// Judges a demonstrated goal after its noise-free try (error `error_m`,
     /// metres). `positions` is G; `epoch` the learner's epoch count. If the
     /// returned action is `AddGoal`, the caller appends `goal` to G and calls
-    /// [`Strategy::goal_added`].
+    /// [`Strategy::add_goal`].
     pub fn judge_demo(
         &mut self,
         positions: &[Vec<f64>],

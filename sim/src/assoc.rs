@@ -108,13 +108,17 @@ pub const ARBF_KEEP_EVERY: usize = 10;
 /// consistency): 1e-6 → 383 mm / 0.47, 1e-2 → 44 mm / 0.62, 1 → 30 mm / 1.0.
 pub const ARBF_RIDGE: f64 = 1.0;
 
+/// Per goal: the true IK error (m), the answer (rad), and (iterations,
+/// converged).
+type IkErrors = (Vec<f64>, Vec<Vec<f64>>, Vec<(usize, bool)>);
+
 fn ik_errors(
     sc: &Scenario,
     a: &AssociativeGb,
     q: &mut Query,
     goals: &[Vec<f64>],
     q_prev: &[f64],
-) -> (Vec<f64>, Vec<Vec<f64>>, Vec<(usize, bool)>) {
+) -> IkErrors {
     let (n, m) = (sc.robot.dim(), sc.robot.dof());
     let (mut qo, mut xo, mut x) = (vec![0.0; m], vec![0.0; n], vec![0.0; n]);
     let mut errs = Vec::with_capacity(goals.len());
@@ -282,8 +286,11 @@ fn evaluate(sc: &Scenario, a: &AssociativeGb, b: usize, q: &mut Query) -> Branch
     }
 }
 
-/// The branch homes (name, q_home, x_home) and epochs of a scenario.
-fn schedule(sc: &Scenario) -> (Vec<(String, Vec<f64>, Vec<f64>)>, Vec<u64>) {
+/// A branch's name, home posture (rad) and its position there (m).
+type Home = (String, Vec<f64>, Vec<f64>);
+
+/// The branch homes and epochs of a scenario.
+fn schedule(sc: &Scenario) -> (Vec<Home>, Vec<u64>) {
     if sc.branches.is_empty() {
         (
             vec![("home".into(), sc.home.clone(), sc.x_home.clone())],
@@ -428,7 +435,7 @@ pub fn learn(
                 let out = a.observe(&x).expect("finite");
                 if out.sample && keep_every > 0 {
                     seen += 1;
-                    if seen % keep_every == 0 {
+                    if seen.is_multiple_of(keep_every) {
                         kept.push((x.clone(), a.active_gb().command().to_vec()));
                     }
                 }

@@ -68,7 +68,7 @@ fn every_verb_against_a_running_daemon() {
     let a = json(&prefix, &["ik", "0.0", "0.6"]);
     assert_eq!(a["status"], "ok");
     assert_eq!(a["q"].as_array().unwrap().len(), 10);
-    let from = vec!["0.1"; 10].join(",");
+    let from = ["0.1"; 10].join(",");
     let b = json(
         &prefix,
         &["ik", "0.0", "0.6", "--from", &from, "--solver", "llm"],
@@ -206,7 +206,7 @@ fn every_verb_against_a_running_daemon() {
     assert!(s["reason"].as_str().unwrap().contains("learner."));
     let o = ctl(
         &prefix,
-        &["home", "set", &vec!["0.2"; 10].join(","), "--name", "b"],
+        &["home", "set", &["0.2"; 10].join(","), "--name", "b"],
     );
     assert_eq!(code(&o), 1, "one branch only without [oarbf]");
     assert!(stderr(&o).contains("[oarbf]"), "{}", stderr(&o));

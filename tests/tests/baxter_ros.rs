@@ -1,5 +1,5 @@
-//! babbled + babble-baxter-adapter + a fake Baxter (rospy, tests/fake_baxter/)
-//! + a real ROS 1 master (Debian's rosmaster), all real processes talking
+//! babbled, babble-baxter-adapter, a fake Baxter (rospy, tests/fake_baxter/)
+//! and a real ROS 1 master (Debian's rosmaster), all real processes talking
 //! iceoryx2 and TCPROS. Checks the enable handshake, the command stream
 //! (rate, limits, velocity), learning over a few epochs, demonstrations from
 //! a ROS topic (frame checked), e-stop → hold → restart → resume, and a

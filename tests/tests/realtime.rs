@@ -8,6 +8,13 @@ use serde_json::Value;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
+/// planar10.toml's joint limits as its file writes them (rad), which are
+/// not π and π/2 to the bit.
+#[allow(clippy::approx_constant)]
+const BASE_LIMIT: f64 = 3.1416;
+#[allow(clippy::approx_constant)]
+const JOINT_LIMIT: f64 = 1.5708;
+
 #[test]
 fn realtime_loop_learns_and_allocates_nothing() {
     let dir = TempDir::new("rt");
@@ -67,7 +74,7 @@ fn realtime_loop_learns_and_allocates_nothing() {
         .map(|v| v.as_f64().unwrap())
         .collect();
     assert!(
-        q[0].abs() <= 3.1416 && q[1..].iter().all(|v| v.abs() <= 1.5708),
+        q[0].abs() <= BASE_LIMIT && q[1..].iter().all(|v| v.abs() <= JOINT_LIMIT),
         "{q:?}"
     );
 }

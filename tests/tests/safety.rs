@@ -14,6 +14,13 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
+/// planar10.toml's joint limits as its file writes them (rad), which are
+/// not π and π/2 to the bit.
+#[allow(clippy::approx_constant)]
+const BASE_LIMIT: f64 = 3.1416;
+#[allow(clippy::approx_constant)]
+const JOINT_LIMIT: f64 = 1.5708;
+
 const SCENARIO: &str = "sim/scenarios/planar10.toml";
 
 fn sim(prefix: &str, lockstep: bool, log: &Path) -> Proc {
@@ -53,7 +60,7 @@ fn sim_counts(s: Proc, log: &Path) -> (u64, u64) {
 fn within_limits(j: &Value) {
     // planar10's joint limits (scenario file): ±3.1416, then ±1.5708 rad.
     for (i, v) in j["q"].as_array().unwrap().iter().enumerate() {
-        let lim = if i == 0 { 3.1416 } else { 1.5708 };
+        let lim = if i == 0 { BASE_LIMIT } else { JOINT_LIMIT };
         let v = v.as_f64().unwrap();
         assert!((-lim..=lim).contains(&v), "joint {i}: {j}");
     }

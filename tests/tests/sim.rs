@@ -7,6 +7,11 @@ use iceoryx2::prelude::*;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// planar10.toml's joint limit as its file writes it (rad): 1.5708, not
+/// π/2 to the bit.
+#[allow(clippy::approx_constant)]
+const JOINT_LIMIT: f64 = 1.5708;
+
 #[test]
 fn lockstep_sim_clamps_refuses_and_answers_every_command() {
     let prefix = unique_prefix("sim");
@@ -70,14 +75,14 @@ fn lockstep_sim_clamps_refuses_and_answers_every_command() {
     // Beyond a joint limit: clamped to it.
     q[1] = 5.0;
     let s = ask(2, &q);
-    assert!((s.q[1] - 1.5708).abs() < 1e-12, "{:?}", &s.q[..10]);
+    assert!((s.q[1] - JOINT_LIMIT).abs() < 1e-12, "{:?}", &s.q[..10]);
     // Non-finite: refused, the posture is held (and the sim keeps answering).
     q[1] = f64::NAN;
     let s = ask(3, &q);
-    assert!((s.q[1] - 1.5708).abs() < 1e-12 && s.q[..10].iter().all(|v| v.is_finite()));
+    assert!((s.q[1] - JOINT_LIMIT).abs() < 1e-12 && s.q[..10].iter().all(|v| v.is_finite()));
     // Wrong joint count: refused too.
     let s = ask(4, &[0.0; 3]);
-    assert!((s.q[1] - 1.5708).abs() < 1e-12);
+    assert!((s.q[1] - JOINT_LIMIT).abs() < 1e-12);
     let s = ask(5, &[0.0; 10]);
     assert_eq!(&s.q[..10], &[0.0; 10]);
 }

@@ -106,7 +106,11 @@ pub fn fk(c: &mut Conn, st: &Status, q: &[f64], j: bool) -> Result<(), Failure> 
         print(j, &doc, "");
     }
     kin_ok(&a)?;
-    print(j, &doc, &format!("x = {} m", vector(&a.x[..a.dim as usize])));
+    print(
+        j,
+        &doc,
+        &format!("x = {} m", vector(&a.x[..a.dim as usize])),
+    );
     Ok(())
 }
 

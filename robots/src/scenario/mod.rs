@@ -2,11 +2,11 @@
 //! parameters of one experiment. docs/scenarios.md documents every key.
 //! Validation collects every problem and names the offending key and value.
 //!
-//! - [`file`]: the TOML sections as written;
-//! - [`robot`]: the robot model and its limits, home and workspace;
-//! - [`goals`]: goal sets, demonstrations and the reachability check;
-//! - [`oarbf`]: the OARBF settings and solution branches;
-//! - [`learning`]: the learning parameters.
+//! - `file`: the TOML sections as written;
+//! - `robot`: the robot model and its limits, home and workspace;
+//! - `goals`: goal sets, demonstrations and the reachability check;
+//! - `oarbf`: the OARBF settings and solution branches;
+//! - `learning`: the learning parameters.
 
 mod file;
 mod goals;

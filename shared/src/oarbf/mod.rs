@@ -7,11 +7,11 @@
 //! run the output-feedback loop of Fig. 5.1.2 and allocate nothing once a
 //! [`Query`] has been sized for the net.
 //!
-//! - [`params`]: the query settings and outcome;
-//! - [`simd`]: the loops over the units (Eq. 5.1 activations, the output
+//! - `params`: the query settings and outcome;
+//! - `simd`: the loops over the units (Eq. 5.1 activations, the output
 //!   layer) and their run-time dispatch to AVX-512, AVX2 or portable code;
-//! - [`train`]: unit insertion by parameter sharing and the gradient step;
-//! - [`query`]: the feedback-loop IK and FK queries.
+//! - `train`: unit insertion by parameter sharing and the gradient step;
+//! - `query`: the feedback-loop IK and FK queries.
 
 mod params;
 mod query;
@@ -41,8 +41,6 @@ pub enum OarbfError {
     #[error("invalid OARBF setup: {0}")]
     Setup(String),
 }
-
-/// Query settings of the feedback loop.
 
 /// Activations below e^−CUTOFF of the largest are exactly zero.
 const CUTOFF: f64 = 30.0;
@@ -225,7 +223,7 @@ impl Oarbf {
     /// values per unit (for the offline baseline's batch fit).
     pub fn set_units(&mut self, centres: &[f64], out: &[f64]) -> Result<(), OarbfError> {
         let d = self.n + self.m;
-        if centres.is_empty() || centres.len() % d != 0 || out.len() != centres.len() {
+        if centres.is_empty() || !centres.len().is_multiple_of(d) || out.len() != centres.len() {
             return Err(OarbfError::Setup(format!(
                 "{} centre and {} output values for units of {d}",
                 centres.len(),

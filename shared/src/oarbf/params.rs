@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+/// Query settings of the feedback loop.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct QueryParams {
     /// E_th: stop when the driven half is reproduced within this distance

@@ -67,7 +67,7 @@ pub fn isa_name() -> &'static str {
 /// query (one exponential per unit and iteration).
 #[inline(always)]
 pub(super) fn exp_nonpositive(r: f64) -> f64 {
-    const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
+    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
     const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
     // 1.5·2⁵²: adding it rounds to an integer held in the low mantissa bits.
     const SHIFT: f64 = 6_755_399_441_055_744.0;

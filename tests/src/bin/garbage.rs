@@ -26,7 +26,7 @@ fn garbage<T: Copy>(rng: &mut Rng) -> T {
     for b in bytes.iter_mut() {
         *b = rng.next() as u8;
     }
-    if rng.next() % 2 == 0 {
+    if rng.next().is_multiple_of(2) {
         // every message starts with its u32 version
         bytes[..4].copy_from_slice(&PROTOCOL_VERSION.to_le_bytes());
     }
