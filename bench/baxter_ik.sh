@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Baxter IK: babble's learned map vs the k crate's numeric IK on the same
-# chain, accuracy and time per query (issue #8). Writes
+# chain, accuracy and time per query. Writes
 # bench/results/baxter_ik.txt.
 set -euo pipefail
 cd "$(dirname "$0")/.."

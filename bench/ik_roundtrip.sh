@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# IK round trip over IPC (issue #3: p50 <= 20 us with H ~ 200): babblectl
+# IK round trip over IPC (target: p50 <= 20 us with H ~ 200): babblectl
 # bench ik against a lockstep babbled learning planar10 with r = 0.06 (so
 # the map grows to ~200 prototypes), release build. Each of 3 rounds runs
 # the client blocking at once (--poll-us 0) and polling 30 us for its answer

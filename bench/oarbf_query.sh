@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# In-process OARBF IK query time at two net sizes (issue #5). Writes
+# In-process OARBF IK query time at two net sizes. Writes
 # bench/results/oarbf_query.txt.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Planar 10-link arm: babble's OARBF IK vs the k crate's numeric IK on the
-# same chain, accuracy, branch consistency and time per query (issue #5).
+# same chain, accuracy, branch consistency and time per query.
 # Writes bench/results/planar_ik.txt.
 set -euo pipefail
 cd "$(dirname "$0")/.."

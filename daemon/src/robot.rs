@@ -14,9 +14,7 @@ use std::time::{Duration, Instant};
 
 /// A validated state.
 #[derive(Debug, Clone, Copy)]
-#[allow(dead_code)] // seq and flags: kept for the hold logic of issue #7 (e-stop, disabled)
 pub struct State {
-    pub seq: u64,
     pub flags: u32,
     pub q: Joints,
     pub x: Pos,
@@ -139,7 +137,6 @@ impl RobotLink {
                         continue; // older than or equal to one already taken
                     }
                     let st = State {
-                        seq: s,
                         flags: f,
                         q,
                         x,

@@ -1,4 +1,4 @@
-//! In-process OARBF IK query time (issue #5 benchmark): nets of two sizes
+//! In-process OARBF IK query time (benchmark): nets of two sizes
 //! trained by the Table 5.3.1 schedule (LLM radius sets the size), then
 //! 10,000 direct IK queries from a home posture, five repeats; p50 and p99
 //! per repeat and their medians. Each repeat runs the dispatched code

@@ -5,7 +5,7 @@
 //! the answer), branch consistency (the answer keeps the home posture's
 //! curvature sign, as in the Table 5.3.1 runner), time per query (median of
 //! 5 repeats × 20 passes over the goals). k runs at the OARBF's measured
-//! RMSE as tolerance ("equal accuracy") and at 0.1 mm. Issue #5; run by
+//! RMSE as tolerance ("equal accuracy") and at 0.1 mm. Run by
 //! bench/planar_ik.sh.
 
 use babble::oarbf::Query;

@@ -1,4 +1,4 @@
-//! Solution branches and the OARBF in the daemon (#5, #6): a real babbled +
+//! Solution branches and the OARBF in the daemon: a real babbled +
 //! babble-sim (lockstep) on the 10-DoF planar arm with two scheduled home
 //! postures, operated through babblectl: the schedule starts the second
 //! branch, IK through the OARBF feedback loop stays in the branch it starts
