@@ -136,11 +136,7 @@ impl RobotLink {
                     if !self.order.accept(stamp_ns) {
                         continue; // older than or equal to one already taken
                     }
-                    let st = State {
-                        flags: f,
-                        q,
-                        x,
-                    };
+                    let st = State { flags: f, q, x };
                     self.latest = Some(st);
                     self.fresh = true;
                     if seq == Some(s) {
