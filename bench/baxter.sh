@@ -16,10 +16,10 @@ for s in baxter-demo baxter-demo-literal; do
     --quiet --json "bench/results/$s.json" | tee "bench/results/$s.txt"
 done
 # kappa, the OEMR passes and the step length of baxter-interest / -demo were
-# chosen on seed 1 (README): the same scenarios with other seeds.
+# chosen on seed 1 (docs/results/baxter.md): the same scenarios with other seeds.
 run_seeds baxter-interest sim/scenarios/baxter-interest.toml --epochs 4
 run_seeds baxter-demo sim/scenarios/baxter-demo.toml
-# baxter-two-solutions: spreads and epochs chosen on seed 1 (README); -interest:
+# baxter-two-solutions: spreads and epochs chosen on seed 1 (docs/results/baxter.md); -interest:
 # the thesis's schedule (interest + OEMR, 5 + 5 epochs). Seeds 2-5 as a check
 # out of that sample.
 for sc in baxter-two-solutions baxter-two-solutions-interest; do

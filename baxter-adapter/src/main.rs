@@ -1,6 +1,6 @@
 //! babble-baxter-adapter: the robot side for a real Baxter. Bridges
 //! babbled's `command`/`state`/`demo_observed` services (iceoryx2) to
-//! Baxter's ROS 1 interface (left arm). See README "Beside a real Baxter".
+//! Baxter's ROS 1 interface (left arm). See docs/baxter.md.
 //!
 //! Start-up: wait for the ROS master, start the node, send the speed ratio,
 //! enable the robot (`/robot/set_super_enable` until `/robot/state` says

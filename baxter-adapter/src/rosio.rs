@@ -1,5 +1,5 @@
 //! Baxter's ROS 1 interface (topics and message types of
-//! `../shared/robots/baxter/baxter_ros_interface.json`): the node, its
+//! `baxter-adapter/msg/baxter_ros_interface.json`): the node, its
 //! publishers and subscribers, the latest readings, and the watch that
 //! re-registers everything with a restarted ROS master.
 
@@ -351,7 +351,7 @@ mod tests {
     use rosrust::Message;
 
     /// TCPROS peers compare these; values computed with genpy from the
-    /// upstream definitions (../shared/robots/baxter/baxter_ros_interface.json).
+    /// upstream definitions (baxter-adapter/msg/baxter_ros_interface.json).
     #[test]
     fn md5_sums_match_the_robots() {
         assert_eq!(

@@ -66,3 +66,35 @@ impl Default for Text {
         Text::EMPTY
     }
 }
+
+#[cfg(test)]
+mod layout_doc {
+    use super::*;
+    use std::mem::size_of;
+
+    /// docs/protocol.md lists every message's type name and size; a change
+    /// of either here must show there.
+    #[test]
+    fn the_protocol_page_lists_every_message_with_its_size() {
+        let doc = include_str!("../../docs/protocol.md");
+        for (name, size) in [
+            ("babble::JointCommand", size_of::<JointCommand>()),
+            ("babble::RobotState", size_of::<RobotState>()),
+            ("babble::Position", size_of::<Position>()),
+            ("babble::DemoVerdict", size_of::<DemoVerdict>()),
+            ("babble::IkRequest", size_of::<IkRequest>()),
+            ("babble::FkRequest", size_of::<FkRequest>()),
+            ("babble::KinematicsAnswer", size_of::<KinematicsAnswer>()),
+            ("babble::ControlRequest", size_of::<ControlRequest>()),
+            ("babble::ControlAnswer", size_of::<ControlAnswer>()),
+            ("babble::Status", size_of::<Status>()),
+        ] {
+            let row = format!("| `{name}` | {size} |");
+            assert!(doc.contains(&row), "docs/protocol.md lacks the row {row}");
+        }
+        assert!(
+            doc.contains(&format!("protocol version is **{PROTOCOL_VERSION}**")),
+            "docs/protocol.md names another protocol version"
+        );
+    }
+}

@@ -1,4 +1,4 @@
-//! Status in JSON (keys documented in README; used by babbled's
+//! Status in JSON (keys documented in docs/daemon.md; used by babbled's
 //! --status-out, babblectl and the tests).
 
 use super::{run_mode, Status};

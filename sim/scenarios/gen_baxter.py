@@ -21,12 +21,12 @@ goals on a 10 cm grid) but not the grid's placement; chosen here and kept:
 - Learning rate: the thesis's eta = 0.0725 scales the gradient of its
   Appendix .1 Eq. (5), E = w ||q - q_hat||^2 (no 1/2), which is twice our
   step (shared/src/llm.rs uses the 1/2), so it is eta = 0.145 here.
-- Not given by the thesis, chosen on seed 1 (20 runs, README "Baxter") and
+- Not given by the thesis, chosen on seed 1 (20 runs, docs/results/baxter.md) and
   checked on seeds 2-5: kappa = 0.3 (noise random-walk step), 3 OEMR passes
   over each epoch's samples, N = ceil(distance / 4 cm) intermediate targets.
 - *-literal.toml: eta = 0.0725 in our convention, kappa = 1, one OEMR pass,
   N = ceil(distance / 2 cm) -- the first reading, which learns far slower
-  than the thesis reports (README "Baxter").
+  than the thesis reports (docs/results/baxter.md).
 """
 import random
 
@@ -120,10 +120,10 @@ def two_solutions():
     one OARBF shared. 30 goals on a 2 x 3 x 5 grid (10 cm) around both homes'
     end-effector positions ((0.659, 0.405, 0.080) and (0.670, 0.293, 0.130)
     m), 27 test goals uniformly inside. eta = 0.5 (0.0725 does not learn
-    here, see README). The net normalises x from the accepted workspace
+    here, see docs/results/baxter.md). The net normalises x from the accepted workspace
     (1.5 x 2.2 x 2.1 m), in which the goal box (0.1 x 0.2 x 0.4 m) is small,
     so its task kernel must be sharp: beta_x = 160 and beta_q = 14 (a grid
-    over beta_x 10-640 and beta_q 4-34 before IK retargeting, README "two
+    over beta_x 10-640 and beta_q 4-34 before IK retargeting, docs/results/baxter.md "two
     solutions"; with the thesis's 5 every OARBF answer falls into the second
     branch, with 20 the IK RMSE was ~18 mm). 15 epochs of 1000 samples per
     branch (thesis 5: there our OARBF was at ~12 mm; with 30 the branches'
@@ -136,7 +136,7 @@ def two_solutions():
     text += f"\n[goals]\ntrain = [\n{fmt(train)}\n]\ntest = [\n{fmt(test)}\n]\n\n"
     text += """[learning]
 signal = "random"                # original Goal Babbling (thesis 5)
-eta = 0.5                        # shared by the LLM and the OARBF (thesis 0.0725; see README)
+eta = 0.5                        # shared by the LLM and the OARBF (thesis 0.0725; see docs/results/baxter.md)
 radius = 0.0869                  # shared: one clustering for both
 sigma = 0.0452
 kappa = 1.0
@@ -149,7 +149,7 @@ w_eff_max = 1.0
 
 [oarbf]
 beta_x = 160.0                   # normalised from the wide workspace (docstring); thesis 5
-beta_q = 14.0                    # Eq. 5.2 would give n/m * beta_x = 68.6 (README)
+beta_q = 14.0                    # Eq. 5.2 would give n/m * beta_x = 68.6 (docs/results/baxter.md)
 e_th = 0.001                     # m: feedback loop stops when x_hat reproduces x* this well
 max_iterations = 200
 """
@@ -196,7 +196,7 @@ if __name__ == "__main__":
     for ours, thesis in (
         ('signal = "random"                # original Goal Babbling (thesis 5)',
          'signal = "interest"              # thesis 5.6: interest-driven, with OEMR'),
-        ("eta = 0.5                        # shared by the LLM and the OARBF (thesis 0.0725; see README)",
+        ("eta = 0.5                        # shared by the LLM and the OARBF (thesis 0.0725; see docs/results/baxter.md)",
          "eta = 0.145                      # shared by the LLM and the OARBF: the thesis's 0.0725 as in baxter-interest"),
         ("kappa = 1.0\n", "kappa = 0.3\n"),
         ("step_length = 0.02\n", "step_length = 0.04\n"),

@@ -4,7 +4,7 @@ scenarios planar10-demo-{inside,border,mixed}.toml (goal layouts, defaults).
 
 The thesis does not state its planar layout, joint limits or sigma; these were
 chosen once, measured, and are kept fixed so results stay comparable
-(README "Reproducing Table 3.4.1" has the measurements behind each choice).
+(docs/results/table-3.4.1.md has the measurements behind each choice).
 
 - Arm: 10 links x 0.1 m, base at the origin, q = 0 stretched along +x. The base
   joint turns freely in [-pi, pi]; the other joints are limited to

@@ -15,13 +15,13 @@ joint limits [-pi, pi] for the base, [-pi/2, pi/2] for the others; sigma
 thesis (with 1000 + 1000 the LLM still missed the far corner goals:
 LLM IK on training goals 15.3 / 6.6 mm against 2.6 / 1.5 mm after 3000).
 
-Departures from the thesis, measured (README "OARBF"): eta = 0.3, not 0.01
+Departures from the thesis, measured (docs/results/table-5.3.1.md): eta = 0.3, not 0.01
 (our LLM does not learn at 0.01: ~1 m IK error after 1000 epochs); beta_x =
 20, not 5, and task bounds = the goal box with a 0.1-0.3 m margin, not the
 arm's reach (with beta_x = 5 the second branch overwrote the first).
 beta_q stays Eq. 5.2's n/m * beta_x = 4; bench/table531.sh also runs 6, 8
 and 12 (an explicit [oarbf] beta_q): sharper joint-space units keep more
-direct answers in their branch and cost IK accuracy (README "OARBF").
+direct answers in their branch and cost IK accuracy (docs/results/table-5.3.1.md).
 """
 import math
 import random

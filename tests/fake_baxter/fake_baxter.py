@@ -2,7 +2,7 @@
 """A fake Baxter for babble-baxter-adapter's integration test (rospy, real TCPROS).
 
 Speaks the part of Baxter's ROS 1 interface the adapter uses
-(../shared/robots/baxter/baxter_ros_interface.json):
+(baxter-adapter/msg/baxter_ros_interface.json):
 
 - subscribes /robot/limb/left/joint_command (baxter_core_msgs/JointCommand),
   /robot/set_super_enable (std_msgs/Bool), /robot/set_super_reset

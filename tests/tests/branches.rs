@@ -188,7 +188,7 @@ fn branches_oarbf_queries_and_home_switching() {
                     "{branch}: predicted x off by {p} m ({pred_errs:?})"
                 );
                 // FK of the answer as babbled serves it (the state in which
-                // the net reproduces the posture; README "FK"): the plain
+                // the net reproduces the posture; docs/results/table-5.3.1.md "FK"): the plain
                 // loop from the nearest unit's position gave 110–220 mm.
                 let f = median(fk_errs.clone());
                 assert!(f < 0.03, "{branch}: median FK error {f} m ({fk_errs:?})");

@@ -24,7 +24,7 @@ pub struct QueryParams {
     /// whose task part reaches x* within `seed_window` of the best
     /// (−βx‖x* − cx‖² ≥ best − seed_window), instead of from q_prev
     /// itself. 0 starts from q_prev. Table 5.3.1: consistency 90–94 % →
-    /// 100 % in all 10 runs (windows 3–12 alike), README "IK start".
+    /// 100 % in all 10 runs (windows 3–12 alike), docs/results/table-5.3.1.md.
     #[serde(default = "default_seed_window")]
     pub seed_window: f64,
     /// IK: when the loop ends with the net's own x̂ more than
