@@ -1,6 +1,13 @@
 //! babbled: the babble daemon. Hosts the learner, drives the robot over
 //! iceoryx2 (lockstep, or a fixed-rate real-time control loop), serves
 //! IK/FK/demo/control queries and publishes status.
+//!
+//! Start at [`run::run`]: it connects the robot ([`robot::RobotLink`],
+//! [`realtime`] or [`lockstep`]), builds or recovers the learner
+//! ([`startup`], [`recovery`]), starts the query thread ([`queries`]) and
+//! hands the learning to [`daemon::Daemon`] and its [`session::Session`].
+//! Settings are [`config::Options`] (flags and file) resolved into
+//! [`config::Settings`]. docs/architecture.md draws the threads.
 
 mod alloc_count;
 mod check;

@@ -1,9 +1,22 @@
 //! babble's learning library: online inverse-kinematics learning by
 //! interest-driven Goal Babbling (thesis chapter 3 and Appendix .1), with
-//! learning from demonstrated goals (chapter 4, Appendix .2).
+//! learning from demonstrated goals (chapter 4, Appendix .2) and several
+//! solutions through the Online Associative RBF network (chapter 5).
 //!
-//! No IPC, no robot models and no I/O beyond (de)serialization live here; the
-//! daemon and the experiment runner wire these parts to a robot.
+//! The main types:
+//! - [`GoalBabbling`]: one learner, Algorithm 1 as a step API (ask for the
+//!   next command, tell the observation), over an [`Llm`];
+//! - [`Selector`] and [`Signal`]: which goal to practise (§3.2–3.3);
+//! - [`strategy::Strategy`]: the intrinsic / extrinsic state machine of
+//!   chapter 4, with [`novelty`] and [`extrinsic`];
+//! - [`associative::AssociativeGb`]: solution branches feeding one
+//!   [`oarbf::Oarbf`] (chapter 5);
+//! - [`LearningParams`]: every parameter, with its thesis symbol;
+//! - [`seeds`], [`rng`], [`persist`], [`stats`]: reproducible runs, saved
+//!   learners, result statistics.
+//!
+//! No IPC, no robot models and no I/O beyond (de)serialization live here;
+//! the daemon and the experiment runner wire these parts to a robot.
 //! Units: task space in metres, joint space in radians.
 
 pub mod arbf;

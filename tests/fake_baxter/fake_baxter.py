@@ -10,7 +10,7 @@ Speaks the part of Baxter's ROS 1 interface the adapter uses
 - publishes /robot/joint_states (sensor_msgs/JointState, all of Baxter's
   joints in alphabetical order as the robot does), /robot/limb/left/endpoint_state
   (baxter_core_msgs/EndpointState, frame 'base', forward kinematics of the left
-  arm from the same chain file babble-sim uses), /robot/state
+  arm from the same URDF as babble's robot model), /robot/state
   (baxter_core_msgs/AssemblyState), all at 100 Hz;
 - a position controller: each 10 ms the joints move toward the last command,
   at most speed_ratio x the joint velocity limit; a command older than the
@@ -29,6 +29,7 @@ into --gen-dir from the adapter's vendored .msg files.
 
 import argparse
 import json
+import xml.etree.ElementTree as ET
 import math
 import os
 import signal
@@ -84,18 +85,34 @@ def matvec(a, v):
 
 
 class Chain:
-    def __init__(self, path, tip):
-        d = json.load(open(path))
-        joints = {j["child"]: j for j in d["joints"]}
+    """The chain from `base` to `tip` of a URDF (xml.etree: the same file
+    babble's robot model reads, parsed independently)."""
+
+    def __init__(self, path, tip, base="base"):
+        root = ET.parse(path).getroot()
+        joints = {}
+        for j in root.findall("joint"):
+            o = j.find("origin")
+            a = j.find("axis")
+            lim = j.find("limit")
+            joints[j.find("child").get("link")] = {
+                "name": j.get("name"),
+                "type": j.get("type"),
+                "parent": j.find("parent").get("link"),
+                "origin_xyz": [float(v) for v in (o.get("xyz", "0 0 0") if o is not None else "0 0 0").split()],
+                "origin_rpy": [float(v) for v in (o.get("rpy", "0 0 0") if o is not None else "0 0 0").split()],
+                "axis": [float(v) for v in (a.get("xyz") if a is not None else "1 0 0").split()],
+                "limit": None if lim is None else {k: float(lim.get(k, "0")) for k in ("lower", "upper", "velocity")},
+            }
         chain, at = [], tip
-        while at != d["base_link"]:
+        while at != base:
             j = joints[at]
             chain.append(j)
             at = j["parent"]
         self.chain = list(reversed(chain))
-        self.order = d["actuated_joint_order"]
+        self.order = [j["name"] for j in self.chain if j["type"] == "revolute"]
         self.limits = {j["name"]: (j["limit"]["lower"], j["limit"]["upper"], j["limit"]["velocity"])
-                       for j in d["joints"] if j["type"] == "revolute"}
+                       for j in self.chain if j["type"] == "revolute"}
 
     def fk(self, q):
         R = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
@@ -111,12 +128,12 @@ class Chain:
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--chain", default=os.path.join(ROOT, "sim", "robots", "baxter_left_arm.json"))
+    ap.add_argument("--chain", default=os.path.join(ROOT, "robots", "data", "baxter", "baxter_left_arm.urdf"))
     ap.add_argument("--tip", default="left_gripper")
     ap.add_argument("--home", default="-0.17,-0.25,-0.12,0.93,-0.71,1.72,0.61")
     ap.add_argument("--summary", required=True)
     ap.add_argument("--gen-dir", required=True)
-    ap.add_argument("--check-fk", action="store_true", help="print FK of the json's check postures and exit")
+    ap.add_argument("--check-fk", action="store_true", help="print FK of two check postures and exit")
     a = ap.parse_args()
 
     chain = Chain(a.chain, a.tip)
