@@ -102,7 +102,7 @@ mod tests {
     use proptest::prelude::*;
 
     fn guard() -> Guard {
-        let arm = babble_robots::baxter::BaxterArm::left_arm("left_gripper").unwrap();
+        let arm = babble_robots::baxter::left_arm("left_gripper").unwrap();
         Guard {
             limits: arm.limits,
             velocity: arm.velocity,
@@ -115,7 +115,7 @@ mod tests {
     #[test]
     fn limits_are_baxters() {
         let g = guard();
-        // robots/data/README.md: s1 −2.147…1.047, e1 −0.05…2.618;
+        // robots/data/baxter/README.md: s1 −2.147…1.047, e1 −0.05…2.618;
         // 1.5 rad/s (s0–e1), 4.0 rad/s (w0–w2).
         assert!((g.limits[1][0] + 2.147).abs() < 1e-3 && (g.limits[1][1] - 1.047).abs() < 1e-3);
         assert!((g.limits[3][0] + 0.05).abs() < 1e-3 && (g.limits[3][1] - 2.618).abs() < 1e-3);

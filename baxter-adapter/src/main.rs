@@ -79,7 +79,7 @@ fn run() -> Result<()> {
     for s in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
         signal_hook::flag::register(s, stop.clone())?;
     }
-    let arm = babble_robots::baxter::BaxterArm::left_arm("left_gripper").map_err(|e| anyhow!(e))?;
+    let arm = babble_robots::baxter::left_arm("left_gripper").map_err(|e| anyhow!(e))?;
     let guard = guard::Guard {
         limits: arm.limits.clone(),
         velocity: arm.velocity.clone(),

@@ -1,12 +1,14 @@
-//! Robot models the sim knows (kinematics only, no learning).
+//! The robots babble knows (kinematics only, no learning): a planar chain,
+//! or a serial chain in 3-D from a URDF (Baxter's left arm is one).
 
-use crate::baxter::BaxterArm;
+use crate::chain::Chain;
 use crate::planar::PlanarArm;
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum Robot {
     Planar(PlanarArm),
-    Baxter(BaxterArm),
+    /// A serial chain from a URDF; the task space is its tip's position.
+    Chain(Chain),
 }
 
 impl Robot {
@@ -14,35 +16,43 @@ impl Robot {
     pub fn dof(&self) -> usize {
         match self {
             Robot::Planar(a) => a.dof(),
-            Robot::Baxter(a) => a.dof(),
+            Robot::Chain(c) => c.dof(),
         }
     }
     /// n, task-space dimension.
     pub fn dim(&self) -> usize {
         match self {
             Robot::Planar(_) => 2,
-            Robot::Baxter(_) => 3,
+            Robot::Chain(_) => 3,
         }
     }
+    /// Joint position limits (rad; m for prismatic joints).
     pub fn limits(&self) -> &[[f64; 2]] {
         match self {
             Robot::Planar(a) => &a.limits,
-            Robot::Baxter(a) => &a.limits,
+            Robot::Chain(c) => &c.limits,
+        }
+    }
+    /// Narrows the joint limits to `limits` (each within the model's own).
+    pub fn set_limits(&mut self, limits: Vec<[f64; 2]>) {
+        match self {
+            Robot::Planar(a) => a.limits = limits,
+            Robot::Chain(c) => c.limits = limits,
         }
     }
     /// Forward kinematics (true end-effector position, metres).
     pub fn fk(&self, q: &[f64], out: &mut [f64]) {
         match self {
             Robot::Planar(a) => a.fk(q, out),
-            Robot::Baxter(a) => a.fk(q, out),
+            Robot::Chain(c) => c.fk(q, out),
         }
     }
     /// The robot's own joint velocity limits (rad/s), if its description
-    /// has them.
+    /// has them all (a URDF joint without one has 0).
     pub fn velocity_limits(&self) -> Option<&[f64]> {
         match self {
             Robot::Planar(_) => None,
-            Robot::Baxter(a) => Some(&a.velocity),
+            Robot::Chain(c) => (c.velocity.iter().all(|v| *v > 0.0)).then_some(&c.velocity[..]),
         }
     }
     pub fn fk_vec(&self, q: &[f64]) -> Vec<f64> {
@@ -54,14 +64,14 @@ impl Robot {
     pub fn reach_residual(&self, goal: &[f64], starts: &[Vec<f64>]) -> f64 {
         match self {
             Robot::Planar(a) => a.reach_residual(goal, starts),
-            Robot::Baxter(a) => a.reach_residual(goal, starts),
+            Robot::Chain(c) => c.reach_residual(goal, starts),
         }
     }
     /// Largest distance from the base the end effector can have (metres).
     pub fn max_reach(&self) -> f64 {
         match self {
             Robot::Planar(a) => a.links.iter().sum(),
-            Robot::Baxter(a) => a.max_reach(),
+            Robot::Chain(c) => c.max_reach(),
         }
     }
 }

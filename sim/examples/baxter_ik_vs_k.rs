@@ -1,6 +1,6 @@
 //! Baxter's left arm: babble's learned IK (the LLM's Ĝ(x), what babbled
 //! serves) against the `k` crate's numeric Jacobian IK on the same chain
-//! (`robots/data/baxter_left_arm.urdf`, the URDF the JSON chain was taken
+//! (`robots/data/baxter/baxter_left_arm.urdf`, the URDF the JSON chain was taken
 //! from), both in process, on the test goals of baxter-interest.
 //!
 //! Accuracy: distance between the goal and the true forward kinematics
@@ -88,7 +88,7 @@ fn main() {
         });
     }
 
-    let chain = k::Chain::<f64>::from_urdf_file("robots/data/baxter_left_arm.urdf").expect("URDF");
+    let chain = k::Chain::<f64>::from_urdf_file("robots/data/baxter/baxter_left_arm.urdf").expect("URDF");
     let end = chain.find("left_endpoint").expect("left_endpoint joint");
     let arm = k::SerialChain::from_end(end);
     assert_eq!(arm.dof(), 7);

@@ -66,7 +66,7 @@ name = "{name}"
 seed = 1
 
 [robot]
-kind = "baxter"                  # left arm, chain from robots/data/baxter_left_arm.json
+kind = "baxter"                  # left arm, chain from robots/data/baxter/baxter_left_arm.json
 tip = "left_gripper"             # end effector: the electric gripper's endpoint
 home = {HOME}   # radians (thesis 5.6)
 noise_m = 0.0029                 # observation noise std per coordinate (m): 5 mm RMS in 3-D

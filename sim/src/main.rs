@@ -6,6 +6,8 @@ use clap::{Parser, Subcommand};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
+mod scenario_cmd;
+
 #[derive(Parser)]
 #[command(
     name = "babble-sim",
@@ -72,6 +74,59 @@ enum Cmd {
     Check {
         #[arg(long)]
         scenario: PathBuf,
+    },
+    /// Write a complete scenario for an arm (a URDF chain or a planar
+    /// arm): goals on a grid over its reachable region, test goals, a home
+    /// posture and learning parameters derived from its reach
+    /// (docs/scenarios.md, "Generated scenarios").
+    Scenario {
+        /// The arm's URDF file (with --base and --tip).
+        #[arg(long)]
+        urdf: Option<PathBuf>,
+        /// The chain's base link.
+        #[arg(long)]
+        base: Option<String>,
+        /// The chain's tip link (its origin is the end effector).
+        #[arg(long)]
+        tip: Option<String>,
+        /// Instead of --urdf: a planar arm of these link lengths, L1,L2,… (m).
+        #[arg(long)]
+        planar: Option<String>,
+        /// With --planar: LOW,HIGH for every joint, or one pair for all (rad) [default: -pi,pi].
+        #[arg(long, allow_hyphen_values = true)]
+        limits: Option<String>,
+        /// Home posture Q1,Q2,… (rad) [default: chosen away from the limits and singularities].
+        #[arg(long, allow_hyphen_values = true)]
+        home: Option<String>,
+        /// The region to reach, XMIN,XMAX,YMIN,YMAX[,ZMIN,ZMAX] (m) [default: all the arm reaches].
+        #[arg(long = "box", allow_hyphen_values = true)]
+        region: Option<String>,
+        /// Goal grid spacing (m) [default: the smallest of reach/10 · 1.25^k with at most 200 goals].
+        #[arg(long)]
+        spacing: Option<f64>,
+        /// Number of test goals.
+        #[arg(long, default_value_t = 100)]
+        test: usize,
+        /// Seed of the sampling (and the scenario's seed).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Scenario name [default: the output file's stem].
+        #[arg(long)]
+        name: Option<String>,
+        /// Where to write the scenario (TOML).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Print the tip position (m) of a posture (rad) of a scenario's robot.
+    Fk {
+        #[arg(long)]
+        scenario: PathBuf,
+        /// One JSON document: {"q": […], "x": […], "in_limits": bool}.
+        #[arg(long)]
+        json: bool,
+        /// The joint values, after `--`: `fk --scenario F -- 0 -1.57 …`.
+        #[arg(required = true, allow_negative_numbers = true)]
+        q: Vec<f64>,
     },
 }
 
@@ -258,6 +313,48 @@ fn main() -> Result<()> {
             };
             babble_sim::serve::serve(&sc, &opt, &stop)?;
         }
+        Cmd::Scenario {
+            urdf,
+            base,
+            tip,
+            planar,
+            limits,
+            home,
+            region,
+            spacing,
+            test,
+            seed,
+            name,
+            out,
+        } => {
+            let command = std::env::args()
+                .map(|a| if a.contains(' ') { format!("{a:?}") } else { a })
+                .collect::<Vec<_>>()
+                .join(" ");
+            let command = command.replacen(
+                &std::env::args().next().unwrap_or_default(),
+                "babble-sim",
+                1,
+            );
+            scenario_cmd::scenario(
+                scenario_cmd::ScenarioArgs {
+                    urdf,
+                    base,
+                    tip,
+                    planar,
+                    limits,
+                    home,
+                    region,
+                    spacing,
+                    test,
+                    seed,
+                    name,
+                    out,
+                },
+                command,
+            )?;
+        }
+        Cmd::Fk { scenario, json, q } => scenario_cmd::fk(&scenario, &q, json)?,
         Cmd::Check { scenario } => {
             let sc = Scenario::load(&scenario)?;
             println!(

@@ -79,8 +79,12 @@ pub(super) fn default_seed() -> u64 {
 #[serde(deny_unknown_fields)]
 pub(super) struct RobotSection {
     pub(super) kind: String,
+    /// `kind = "urdf"`: the URDF file, relative to the scenario file.
+    pub(super) urdf: Option<String>,
+    /// `kind = "urdf"`: the chain's base link.
+    pub(super) base: Option<String>,
     pub(super) links: Option<Vec<f64>>,
-    /// Baxter: the end-effector link ("left_gripper", default, or "left_hand").
+    /// The chain's tip link. Baxter: "left_gripper" (default) or "left_hand".
     pub(super) tip: Option<String>,
     pub(super) joint_limits: Option<Vec<Vec<f64>>>,
     pub(super) home: Vec<f64>,

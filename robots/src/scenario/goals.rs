@@ -6,7 +6,15 @@ use super::problems::Problems;
 use crate::robot::Robot;
 
 /// Distance below which a goal counts as reachable (metres).
-const REACH_TOL: f64 = 1e-4;
+pub const REACH_TOL: f64 = 1e-4;
+
+/// The residual (m) of the reachability check every scenario goal passes:
+/// damped-least-squares IK within the joint limits from `home` and a
+/// fixed set of spread postures; a goal is reachable when it is at most
+/// [`REACH_TOL`].
+pub fn reach_residual(robot: &Robot, home: &[f64], goal: &[f64]) -> f64 {
+    robot.reach_residual(goal, &reach_starts(robot, home))
+}
 
 /// Checks the number of training goals.
 pub(super) fn check_counts(g: &GoalsSection, p: &mut Problems) {
@@ -74,7 +82,7 @@ fn reach_starts(robot: &Robot, home: &[f64]) -> Vec<Vec<f64>> {
     for f in [0.5, 0.25, 0.75, 0.1, 0.9] {
         starts.push(lim.iter().map(|[lo, hi]| lo + f * (hi - lo)).collect());
     }
-    for k in 0..4 {
+    for k in 0..12 {
         starts.push(
             lim.iter()
                 .enumerate()

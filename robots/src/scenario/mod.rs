@@ -4,12 +4,12 @@
 //!
 //! - `file`: the TOML sections as written;
 //! - `robot`: the robot model and its limits, home and workspace;
-//! - `goals`: goal sets, demonstrations and the reachability check;
+//! - [`goals`]: goal sets, demonstrations and the reachability check;
 //! - `oarbf`: the OARBF settings and solution branches;
 //! - `learning`: the learning parameters.
 
 mod file;
-mod goals;
+pub mod goals;
 mod learning;
 mod oarbf;
 mod problems;
@@ -97,7 +97,8 @@ impl Scenario {
             message: e.to_string(),
         })?;
         let mut p = Problems::default();
-        let Some(robot) = robot::build(&f.robot, &mut p) else {
+        let dir = Path::new(path).parent().unwrap_or(Path::new("."));
+        let Some(robot) = robot::build(&f.robot, dir, &mut p) else {
             return Err(p.into_error(path));
         };
         let limits = robot::check(&f.robot, &robot, &mut p);

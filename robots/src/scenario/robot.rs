@@ -3,35 +3,86 @@
 
 use super::file::RobotSection;
 use super::problems::Problems;
-use crate::baxter::BaxterArm;
 use crate::planar::PlanarArm;
 use crate::robot::Robot;
+use std::path::Path;
 
 /// The robot model `[robot]` describes; `None` when it cannot be built at
-/// all (unknown kind, unknown tip), with the reason in `p`.
-pub(super) fn build(r: &RobotSection, p: &mut Problems) -> Option<Robot> {
+/// all (unknown kind, unreadable URDF, unknown tip), with the reason in
+/// `p`. `dir` is the scenario file's directory.
+pub(super) fn build(r: &RobotSection, dir: &Path, p: &mut Problems) -> Option<Robot> {
     match r.kind.as_str() {
-        "planar" => Some(Robot::Planar(planar(r, p))),
+        "planar" => {
+            if r.urdf.is_some() || r.base.is_some() || r.tip.is_some() {
+                p.push("robot.urdf / robot.base / robot.tip: not for kind = \"planar\"");
+            }
+            Some(Robot::Planar(planar(r, p)))
+        }
         "baxter" => {
-            if r.links.is_some() || r.joint_limits.is_some() {
-                p.push("robot.links / robot.joint_limits: not for kind = \"baxter\" (its chain and limits come from robots/data/baxter_left_arm.json)");
+            if r.links.is_some() || r.joint_limits.is_some() || r.urdf.is_some() || r.base.is_some() {
+                p.push("robot.links / robot.joint_limits / robot.urdf / robot.base: not for kind = \"baxter\" (its chain and limits come from robots/data/baxter/baxter_left_arm.urdf)");
             }
             let tip = r.tip.as_deref().unwrap_or("left_gripper");
-            match BaxterArm::left_arm(tip) {
-                Ok(a) => Some(Robot::Baxter(a)),
+            match crate::baxter::left_arm(tip) {
+                Ok(a) => Some(Robot::Chain(a)),
                 Err(e) => {
                     p.push(format!("robot.tip = {tip:?}: {e}"));
                     None
                 }
             }
         }
+        "urdf" => urdf(r, dir, p),
         other => {
             p.push(format!(
-                "robot.kind = \"{other}\": unknown robot kind (known: \"planar\", \"baxter\")"
+                "robot.kind = \"{other}\": unknown robot kind (known: \"planar\", \"urdf\", \"baxter\")"
             ));
             None
         }
     }
+}
+
+/// A serial chain from a URDF file: `urdf` (relative to the scenario),
+/// `base` and `tip` links; `joint_limits` may narrow the file's limits.
+fn urdf(r: &RobotSection, dir: &Path, p: &mut Problems) -> Option<Robot> {
+    if r.links.is_some() {
+        p.push("robot.links: not for kind = \"urdf\" (the chain comes from the URDF)");
+    }
+    let (Some(file), Some(base), Some(tip)) = (&r.urdf, &r.base, &r.tip) else {
+        p.push("kind = \"urdf\" needs robot.urdf (the file, relative to the scenario), robot.base and robot.tip (link names)");
+        return None;
+    };
+    let mut chain = match crate::urdf::load(&dir.join(file), base, tip) {
+        Ok(c) => c,
+        Err(e) => {
+            p.push(format!("robot.urdf = {file:?}: {e}"));
+            return None;
+        }
+    };
+    if let Some(raw) = &r.joint_limits {
+        let m = chain.dof();
+        if raw.len() != m {
+            p.push(format!(
+                "robot.joint_limits has {} pairs, the chain from {base:?} to {tip:?} has {m} joints",
+                raw.len()
+            ));
+            return None;
+        }
+        for (i, pair) in raw.iter().enumerate() {
+            let key = format!("robot.joint_limits[{i}]");
+            let [lo, hi] = chain.limits[i];
+            if pair.len() != 2 || !p.finite(&key, pair) || pair[0] >= pair[1] {
+                p.push(format!("{key} = {pair:?}: expected finite [low, high], low below high"));
+            } else if pair[0] < lo || pair[1] > hi {
+                p.push(format!(
+                    "{key} = {pair:?}: outside the URDF's limits [{lo}, {hi}] of joint '{}' (joint_limits can only narrow them)",
+                    chain.joints[i].name
+                ));
+            } else {
+                chain.limits[i] = [pair[0], pair[1]];
+            }
+        }
+    }
+    Some(Robot::Chain(chain))
 }
 
 /// A planar chain: `links` (m, default ten of 0.1 m) and `joint_limits`
@@ -109,11 +160,19 @@ pub(super) fn check(r: &RobotSection, robot: &Robot, p: &mut Problems) -> RobotL
             r.noise_m
         ));
     }
-    let max_velocity = r.max_velocity.clone().unwrap_or_else(|| {
-        robot
-            .velocity_limits()
-            .map_or_else(|| vec![1.0; m], |v| v.to_vec())
-    });
+    let max_velocity = match (&r.max_velocity, robot) {
+        (Some(v), _) => v.clone(),
+        (None, Robot::Chain(c)) => {
+            if let Some(i) = c.velocity.iter().position(|v| *v <= 0.0) {
+                p.push(format!(
+                    "robot.max_velocity: joint '{}' has no velocity limit in the URDF; give robot.max_velocity (one per joint, rad/s)",
+                    c.joints[i].name
+                ));
+            }
+            c.velocity.clone()
+        }
+        (None, Robot::Planar(_)) => vec![1.0; m],
+    };
     if max_velocity.len() != m {
         p.push(format!(
             "robot.max_velocity has {} values, the robot has {m} joints",
