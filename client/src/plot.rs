@@ -110,13 +110,43 @@ where
     Ok(())
 }
 
-/// `info`: per goal x, y, flags, score, error. `interest`: colour by the
-/// selection score; otherwise by goal set.
-pub fn goals(out: &Path, info: &[Vec<f64>], interest: bool) -> R {
+/// The two task coordinates a goal plot shows: both of a plane, or of a
+/// 3-D goal set the two with the largest spread (the view that separates
+/// the goals best), by index.
+pub fn view_axes(info: &[Vec<f64>], dim: usize) -> (usize, usize) {
+    if dim < 3 {
+        return (0, 1);
+    }
+    let spread = |k: usize| {
+        let (lo, hi) = info
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), g| {
+                (a.min(g[k]), b.max(g[k]))
+            });
+        hi - lo
+    };
+    let mut axes: Vec<usize> = (0..dim).collect();
+    axes.sort_by(|a, b| spread(*b).total_cmp(&spread(*a)));
+    (axes[0].min(axes[1]), axes[0].max(axes[1]))
+}
+
+/// `info`: per goal its `dim` coordinates, flags, score, error. A 3-D goal
+/// set is drawn projected on the plane of [`view_axes`]. `interest`:
+/// colour by the selection score; otherwise by goal set.
+pub fn goals(out: &Path, info: &[Vec<f64>], dim: usize, interest: bool) -> R {
     if info.is_empty() {
         return Err("the daemon has no goals".into());
     }
-    render!(out, (720, 640), |root| goals_on(root, info, interest))
+    let (a, b) = view_axes(info, dim);
+    let projected: Vec<Vec<f64>> = info
+        .iter()
+        .map(|g| vec![g[a], g[b], g[dim], g[dim + 1], g[dim + 2]])
+        .collect();
+    let names = ["x", "y", "z"];
+    let axes = (names[a], names[b]);
+    render!(out, (720, 640), |root| goals_on(
+        root, &projected, interest, axes, dim
+    ))
 }
 
 /// Margin, label areas and legend strip of the goal plots (pixels).
@@ -139,17 +169,24 @@ fn goals_on<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     info: &[Vec<f64>],
     interest: bool,
+    axes: (&str, &str),
+    dim: usize,
 ) -> R
 where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE)?;
-    let title = if interest {
+    let what = if interest {
         "interest per goal (selection score)"
     } else {
         "goal sets"
     };
-    let area = root.titled(title, ("sans-serif", 22))?;
+    let title = if dim > 2 {
+        format!("{what}, {}–{} projection", axes.0, axes.1)
+    } else {
+        what.to_string()
+    };
+    let area = root.titled(&title, ("sans-serif", 22))?;
     // The legend has a strip of its own, so it never covers a goal.
     let (w, _) = area.dim_in_pixel();
     let (plot_area, legend_area) = if interest {
@@ -179,8 +216,8 @@ where
         .build_cartesian_2d(x0..x1, y0..y1)?;
     chart
         .configure_mesh()
-        .x_desc("x [m]")
-        .y_desc("y [m]")
+        .x_desc(format!("{} [m]", axes.0))
+        .y_desc(format!("{} [m]", axes.1))
         .draw()?;
     if interest {
         let scores: Vec<f64> = info.iter().map(|g| g[3]).collect();
@@ -245,6 +282,16 @@ mod tests {
     use super::equal_scale;
 
     #[test]
+    fn a_3d_goal_set_is_viewed_along_its_two_widest_coordinates() {
+        let info = vec![
+            vec![0.0, 0.0, 0.0, 1.0, 0.5, 0.0],
+            vec![1.0, 0.1, 0.5, 1.0, 0.5, 0.0],
+        ];
+        assert_eq!(super::view_axes(&info, 3), (0, 2));
+        assert_eq!(super::view_axes(&info, 2), (0, 1));
+    }
+
+    #[test]
     fn equal_scale_gives_one_metre_per_pixel_count_on_both_axes() {
         let ((x0, x1), (y0, y1)) = equal_scale((-1.0, 1.0), (0.0, 0.5), 500, 400);
         assert!(((x1 - x0) / 500.0 - (y1 - y0) / 400.0).abs() < 1e-12);
@@ -266,7 +313,7 @@ mod render_tests {
         }
         info.push(vec![0.9, 0.9, 8.0 + 16.0, 0.5, 0.01]);
         let out = std::env::temp_dir().join(format!("babble-plot-{}.png", std::process::id()));
-        super::goals(&out, &info, false).unwrap();
+        super::goals(&out, &info, 2, false).unwrap();
         let keep = std::env::var_os("BABBLE_KEEP_PLOT").is_some();
         if !keep {
             std::fs::remove_file(&out).unwrap();

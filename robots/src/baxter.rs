@@ -72,7 +72,8 @@ mod tests {
     impl JsonArm {
         /// The chain from the base to `tip`, parsed from the JSON description.
         pub fn from_json(text: &str, tip: &str) -> Result<JsonArm, String> {
-            let f: ChainFile = serde_json::from_str(text).map_err(|e| format!("Baxter chain: {e}"))?;
+            let f: ChainFile =
+                serde_json::from_str(text).map_err(|e| format!("Baxter chain: {e}"))?;
             // Walk up from the tip to the base.
             let mut path = Vec::new();
             let mut at = tip.to_string();
@@ -140,7 +141,6 @@ mod tests {
             })
         }
 
-
         fn fk(&self, q: &[f64], out: &mut [f64]) {
             let mut t = Isometry3::identity();
             for l in &self.links {
@@ -158,7 +158,11 @@ mod tests {
         let mut out = vec![vec![0.0; 7]];
         for name in v["fk_checks"].as_object().unwrap().keys() {
             if let Some((_, rest)) = name.split_once('_') {
-                if let Ok(q) = rest.split('_').map(|s| s.parse::<f64>()).collect::<Result<Vec<_>, _>>() {
+                if let Ok(q) = rest
+                    .split('_')
+                    .map(|s| s.parse::<f64>())
+                    .collect::<Result<Vec<_>, _>>()
+                {
                     if q.len() == 7 {
                         out.push(q);
                     }
@@ -185,7 +189,10 @@ mod tests {
             );
         }
         for tip in ["left_hand", "left_gripper"] {
-            let (u, j) = (left_arm(tip).unwrap(), JsonArm::from_json(LEFT_ARM_JSON, tip).unwrap());
+            let (u, j) = (
+                left_arm(tip).unwrap(),
+                JsonArm::from_json(LEFT_ARM_JSON, tip).unwrap(),
+            );
             assert_eq!(u.limits, j.limits);
             assert_eq!(u.velocity, j.velocity);
             for q in &qs {
@@ -208,13 +215,22 @@ mod tests {
             let q: Vec<f64> = if name == "zeros" {
                 vec![0.0; 7]
             } else {
-                match name.split_once('_').map(|(_, r)| r.split('_').map(|s| s.parse::<f64>()).collect::<Result<Vec<_>, _>>()) {
+                match name.split_once('_').map(|(_, r)| {
+                    r.split('_')
+                        .map(|s| s.parse::<f64>())
+                        .collect::<Result<Vec<_>, _>>()
+                }) {
                     Some(Ok(q)) if q.len() == 7 => q,
                     _ => continue,
                 }
             };
             for tip in ["left_hand", "left_gripper"] {
-                let want: Vec<f64> = c[tip].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+                let want: Vec<f64> = c[tip]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap())
+                    .collect();
                 let mut x = [0.0; 3];
                 left_arm(tip).unwrap().fk(&q, &mut x);
                 let d = (0..3).map(|i| (x[i] - want[i]).powi(2)).sum::<f64>().sqrt();

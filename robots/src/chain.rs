@@ -143,3 +143,41 @@ impl Chain {
         best
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::alloc::{GlobalAlloc, Layout, System};
+    use std::cell::Cell;
+
+    /// Counts this thread's allocations (tests run on threads of their own).
+    struct Counting;
+    thread_local!(static ALLOCS: Cell<u64> = const { Cell::new(0) });
+    // SAFETY: forwards to the system allocator; only counts.
+    unsafe impl GlobalAlloc for Counting {
+        unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+            let _ = ALLOCS.try_with(|a| a.set(a.get() + 1));
+            // SAFETY: the caller's layout, passed on.
+            unsafe { System.alloc(l) }
+        }
+        unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+            // SAFETY: p came from System.alloc with this layout.
+            unsafe { System.dealloc(p, l) }
+        }
+    }
+    #[global_allocator]
+    static A: Counting = Counting;
+
+    #[test]
+    fn forward_kinematics_allocates_nothing() {
+        let arm = crate::baxter::left_arm("left_gripper").unwrap();
+        let q = [0.3, -0.5, 0.2, 1.2, 0.1, 1.0, 0.0];
+        let mut x = [0.0; 3];
+        arm.fk(&q, &mut x);
+        let before = ALLOCS.with(|a| a.get());
+        for _ in 0..1000 {
+            arm.fk(&q, &mut x);
+        }
+        assert_eq!(ALLOCS.with(|a| a.get()) - before, 0);
+        assert!(x.iter().all(|v| v.is_finite()));
+    }
+}

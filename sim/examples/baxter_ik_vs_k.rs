@@ -88,7 +88,8 @@ fn main() {
         });
     }
 
-    let chain = k::Chain::<f64>::from_urdf_file("robots/data/baxter/baxter_left_arm.urdf").expect("URDF");
+    let chain =
+        k::Chain::<f64>::from_urdf_file("robots/data/baxter/baxter_left_arm.urdf").expect("URDF");
     let end = chain.find("left_endpoint").expect("left_endpoint joint");
     let arm = k::SerialChain::from_end(end);
     assert_eq!(arm.dof(), 7);

@@ -12,7 +12,10 @@ use std::path::{Path, PathBuf};
 pub fn numbers(name: &str, s: &str) -> Result<Vec<f64>> {
     s.split(',')
         .map(|v| {
-            let x: f64 = v.trim().parse().with_context(|| format!("{name}: {v:?} is not a number"))?;
+            let x: f64 = v
+                .trim()
+                .parse()
+                .with_context(|| format!("{name}: {v:?} is not a number"))?;
             if !x.is_finite() {
                 bail!("{name}: {v} is not a finite number");
             }
@@ -24,7 +27,11 @@ pub fn numbers(name: &str, s: &str) -> Result<Vec<f64>> {
 /// `path` relative to the directory `from` (both made absolute first).
 fn relative(path: &Path, from: &Path) -> Result<String> {
     let abs = |p: &Path| -> Result<PathBuf> {
-        let p = if p.is_absolute() { p.to_path_buf() } else { std::env::current_dir()?.join(p) };
+        let p = if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            std::env::current_dir()?.join(p)
+        };
         Ok(p.components().fold(PathBuf::new(), |mut acc, c| {
             match c {
                 std::path::Component::ParentDir => {
@@ -88,7 +95,12 @@ pub fn scenario(a: ScenarioArgs, command: String) -> Result<()> {
             if links.is_empty() || links.iter().any(|l| *l <= 0.0) {
                 bail!("--planar: link lengths must be > 0 metres");
             }
-            let lim = numbers("--limits", a.limits.as_deref().unwrap_or("-3.141592653589793,3.141592653589793"))?;
+            let lim = numbers(
+                "--limits",
+                a.limits
+                    .as_deref()
+                    .unwrap_or("-3.141592653589793,3.141592653589793"),
+            )?;
             let limits: Vec<[f64; 2]> = match lim.len() {
                 2 => vec![[lim[0], lim[1]]; links.len()],
                 n if n == 2 * links.len() => lim.chunks(2).map(|c| [c[0], c[1]]).collect(),
@@ -97,7 +109,13 @@ pub fn scenario(a: ScenarioArgs, command: String) -> Result<()> {
             if let Some((i, [lo, hi])) = limits.iter().enumerate().find(|(_, [lo, hi])| lo >= hi) {
                 bail!("--limits: joint {i} has low {lo} >= high {hi}");
             }
-            (Robot::Planar(PlanarArm { links: links.clone(), limits }), RobotSpec::Planar { links })
+            (
+                Robot::Planar(PlanarArm {
+                    links: links.clone(),
+                    limits,
+                }),
+                RobotSpec::Planar { links },
+            )
         }
         _ => bail!("give exactly one of --urdf FILE (with --base and --tip) or --planar LINKS"),
     };
@@ -106,7 +124,11 @@ pub fn scenario(a: ScenarioArgs, command: String) -> Result<()> {
         Some(b) => {
             let v = numbers("--box", b)?;
             if v.len() != 2 * robot.dim() {
-                bail!("--box: {} numbers; give LOW,HIGH for each of the {} task coordinates (m)", v.len(), robot.dim());
+                bail!(
+                    "--box: {} numbers; give LOW,HIGH for each of the {} task coordinates (m)",
+                    v.len(),
+                    robot.dim()
+                );
             }
             let pairs: Vec<[f64; 2]> = v.chunks(2).map(|c| [c[0], c[1]]).collect();
             if let Some((i, [lo, hi])) = pairs.iter().enumerate().find(|(_, [lo, hi])| lo >= hi) {
@@ -115,15 +137,32 @@ pub fn scenario(a: ScenarioArgs, command: String) -> Result<()> {
             Some(pairs)
         }
     };
-    let home = a.home.as_deref().map(|h| numbers("--home", h)).transpose()?;
+    let home = a
+        .home
+        .as_deref()
+        .map(|h| numbers("--home", h))
+        .transpose()?;
     let name = a.name.clone().unwrap_or_else(|| {
-        a.out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "generated".into())
+        a.out
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "generated".into())
     });
-    let req = Request { name, spec, home, region, spacing: a.spacing, test: a.test, seed: a.seed, command };
+    let req = Request {
+        name,
+        spec,
+        home,
+        region,
+        spacing: a.spacing,
+        test: a.test,
+        seed: a.seed,
+        command,
+    };
     let g = generate::generate(&req, &robot)?;
     std::fs::write(&a.out, &g.toml).with_context(|| format!("writing {}", a.out.display()))?;
     // What was written must load as a scenario.
-    Scenario::load(&a.out).with_context(|| format!("{} was written but does not load", a.out.display()))?;
+    Scenario::load(&a.out)
+        .with_context(|| format!("{} was written but does not load", a.out.display()))?;
     println!(
         "wrote {}: {} training goals on a {:.4} m grid ({} grid points dropped within half a spacing of the region's boundary, {} unreachable), {} test goals, home {:?} at x_home {:?} (reach {:.3} m)",
         a.out.display(),
@@ -144,20 +183,37 @@ pub fn fk(scenario: &Path, q: &[f64], json: bool) -> Result<()> {
     let sc = Scenario::load(scenario)?;
     let m = sc.robot.dof();
     if q.len() != m {
-        bail!("{} joint values given, the robot of {} has {m}", q.len(), scenario.display());
+        bail!(
+            "{} joint values given, the robot of {} has {m}",
+            q.len(),
+            scenario.display()
+        );
     }
     if let Some(v) = q.iter().find(|v| !v.is_finite()) {
         bail!("joint value {v} is not a finite number");
     }
     let x = sc.robot.fk_vec(q);
-    let inside = q.iter().zip(sc.robot.limits()).all(|(v, [lo, hi])| v >= lo && v <= hi);
+    let inside = q
+        .iter()
+        .zip(sc.robot.limits())
+        .all(|(v, [lo, hi])| v >= lo && v <= hi);
     if json {
-        println!("{}", serde_json::json!({"q": q, "x": x, "in_limits": inside}));
+        println!(
+            "{}",
+            serde_json::json!({"q": q, "x": x, "in_limits": inside})
+        );
     } else {
         println!(
             "x = [{}] m{}",
-            x.iter().map(|v| format!("{v:.9}")).collect::<Vec<_>>().join(", "),
-            if inside { "" } else { " (the posture is outside the joint limits)" }
+            x.iter()
+                .map(|v| format!("{v:.9}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            if inside {
+                ""
+            } else {
+                " (the posture is outside the joint limits)"
+            }
         );
     }
     Ok(())

@@ -18,14 +18,9 @@ pub fn run(c: &mut Conn, st: &Status, out: &Path, what: PlotWhat, j: bool) -> Re
             ("curve", n)
         }
         PlotWhat::Interest | PlotWhat::Goals => {
-            if dim != 2 {
-                return Err(Failure::Usage(format!(
-                    "plot --what interest|goals draws 2-D task spaces; this robot has {dim}"
-                )));
-            }
             let info = c.paged(op::GOAL_INFO, dim + 3)?;
             let n = info.len();
-            plot::goals(out, &info, what == PlotWhat::Interest)
+            plot::goals(out, &info, dim, what == PlotWhat::Interest)
                 .map_err(|e| Failure::Rejected(format!("plot: {e}")))?;
             (
                 if what == PlotWhat::Interest {

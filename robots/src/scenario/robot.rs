@@ -19,7 +19,8 @@ pub(super) fn build(r: &RobotSection, dir: &Path, p: &mut Problems) -> Option<Ro
             Some(Robot::Planar(planar(r, p)))
         }
         "baxter" => {
-            if r.links.is_some() || r.joint_limits.is_some() || r.urdf.is_some() || r.base.is_some() {
+            if r.links.is_some() || r.joint_limits.is_some() || r.urdf.is_some() || r.base.is_some()
+            {
                 p.push("robot.links / robot.joint_limits / robot.urdf / robot.base: not for kind = \"baxter\" (its chain and limits come from robots/data/baxter/baxter_left_arm.urdf)");
             }
             let tip = r.tip.as_deref().unwrap_or("left_gripper");
@@ -71,7 +72,9 @@ fn urdf(r: &RobotSection, dir: &Path, p: &mut Problems) -> Option<Robot> {
             let key = format!("robot.joint_limits[{i}]");
             let [lo, hi] = chain.limits[i];
             if pair.len() != 2 || !p.finite(&key, pair) || pair[0] >= pair[1] {
-                p.push(format!("{key} = {pair:?}: expected finite [low, high], low below high"));
+                p.push(format!(
+                    "{key} = {pair:?}: expected finite [low, high], low below high"
+                ));
             } else if pair[0] < lo || pair[1] > hi {
                 p.push(format!(
                     "{key} = {pair:?}: outside the URDF's limits [{lo}, {hi}] of joint '{}' (joint_limits can only narrow them)",

@@ -1,7 +1,9 @@
 use super::*;
 
 fn data(rel: &str) -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data").join(rel)
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("data")
+        .join(rel)
 }
 
 /// FK equals the independent library's check vectors (yourdfpy, rounded
@@ -9,25 +11,55 @@ fn data(rel: &str) -> std::path::PathBuf {
 #[test]
 fn fk_equals_the_check_vectors_of_ur5e_panda_and_gen3() {
     for arm in ["ur5e", "panda", "gen3"] {
-        let checks: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(data(&format!("{arm}/fk_checks.json"))).unwrap())
-                .unwrap();
-        let (base, tip) = (checks["base"].as_str().unwrap(), checks["tip"].as_str().unwrap());
-        let chain = load(&data(&format!("{arm}/{}", checks["urdf"].as_str().unwrap())), base, tip).unwrap();
-        let names: Vec<&str> = checks["joints"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+        let checks: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(data(&format!("{arm}/fk_checks.json"))).unwrap(),
+        )
+        .unwrap();
+        let (base, tip) = (
+            checks["base"].as_str().unwrap(),
+            checks["tip"].as_str().unwrap(),
+        );
+        let chain = load(
+            &data(&format!("{arm}/{}", checks["urdf"].as_str().unwrap())),
+            base,
+            tip,
+        )
+        .unwrap();
+        let names: Vec<&str> = checks["joints"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap())
+            .collect();
         assert_eq!(chain.joint_names(), names, "{arm}: joint order");
         let list = checks["checks"].as_array().unwrap();
         assert!(list.len() >= 6, "{arm}");
         for c in list {
-            let q: Vec<f64> = c["q"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
-            let want: Vec<f64> =
-                c["tip_position_m"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+            let q: Vec<f64> = c["q"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect();
+            let want: Vec<f64> = c["tip_position_m"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect();
             let mut x = [0.0; 3];
             chain.fk(&q, &mut x);
             let d = (0..3).map(|i| (x[i] - want[i]).abs()).fold(0.0, f64::max);
             assert!(d <= 1e-9, "{arm} at {q:?}: {x:?} vs {want:?} ({d:e} m)");
-            let inside = q.iter().zip(&chain.limits).all(|(v, [lo, hi])| v >= lo && v <= hi);
-            assert_eq!(inside, c["in_limits"].as_bool().unwrap(), "{arm} at {q:?}: in_limits");
+            let inside = q
+                .iter()
+                .zip(&chain.limits)
+                .all(|(v, [lo, hi])| v >= lo && v <= hi);
+            assert_eq!(
+                inside,
+                c["in_limits"].as_bool().unwrap(),
+                "{arm} at {q:?}: in_limits"
+            );
         }
     }
 }
@@ -37,7 +69,11 @@ fn limits_velocity_and_continuous_joints_come_from_the_file() {
     let gen3 = load(&data("gen3/gen3.urdf"), "base_link", "tool_frame").unwrap();
     assert_eq!(gen3.dof(), 7);
     assert_eq!(gen3.limits[0], [-PI, PI], "continuous joint_1");
-    assert!((gen3.limits[1][1] - 2.24).abs() < 0.01, "{:?}", gen3.limits[1]);
+    assert!(
+        (gen3.limits[1][1] - 2.24).abs() < 0.01,
+        "{:?}",
+        gen3.limits[1]
+    );
     assert!(gen3.velocity.iter().all(|v| *v > 1.0));
     let ur = load(&data("ur5e/ur5e.urdf"), "base_link", "tool0").unwrap();
     assert_eq!(ur.limits[2], [-PI, PI]);
@@ -62,10 +98,16 @@ fn a_prismatic_joint_slides_along_its_axis_and_fixed_joints_fold_in() {
     assert_eq!(c.dof(), 2);
     let mut x = [0.0; 3];
     c.fk(&[0.0, 0.0], &mut x);
-    assert!((x[0] - 0.2).abs() < 1e-15 && x[1].abs() < 1e-15 && (x[2] - 0.15).abs() < 1e-15, "{x:?}");
+    assert!(
+        (x[0] - 0.2).abs() < 1e-15 && x[1].abs() < 1e-15 && (x[2] - 0.15).abs() < 1e-15,
+        "{x:?}"
+    );
     c.fk(&[std::f64::consts::FRAC_PI_2, 0.1], &mut x);
     // j1 turns the slide's +x into +y.
-    assert!(x[0].abs() < 1e-12 && (x[1] - 0.3).abs() < 1e-12 && (x[2] - 0.15).abs() < 1e-12, "{x:?}");
+    assert!(
+        x[0].abs() < 1e-12 && (x[1] - 0.3).abs() < 1e-12 && (x[2] - 0.15).abs() < 1e-12,
+        "{x:?}"
+    );
     assert_eq!(c.limits, vec![[-1.0, 1.0], [0.0, 0.3]]);
     assert_eq!(c.velocity, vec![2.0, 0.5]);
     assert!(c.max_reach() >= 0.1 + 0.2 + 0.05 + 0.3 - 1e-12);
@@ -122,6 +164,11 @@ fn every_bad_file_is_an_error_that_names_what_is_wrong() {
         let e = problem(&text, base, tip);
         assert!(e.contains(want), "want {want:?}, got: {e}");
     }
-    let e = load(std::path::Path::new("/nonexistent/arm.urdf"), "a", "b").unwrap_err().to_string();
-    assert!(e.contains("/nonexistent/arm.urdf") && e.contains("cannot read"), "{e}");
+    let e = load(std::path::Path::new("/nonexistent/arm.urdf"), "a", "b")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("/nonexistent/arm.urdf") && e.contains("cannot read"),
+        "{e}"
+    );
 }
