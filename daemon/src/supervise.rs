@@ -1,8 +1,11 @@
 //! `--sim`: `babble-sim serve` as the daemon's child robot, stopped with
-//! the daemon.
+//! the daemon: by SIGTERM on a clean stop, and by the kernel
+//! (`PR_SET_PDEATHSIG`) when the daemon dies any other way, SIGKILL
+//! included, so no sim is left running without its daemon.
 
 use crate::config::Settings;
 use anyhow::{Context, Result};
+use std::os::unix::process::CommandExt;
 use std::path::PathBuf;
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
@@ -45,6 +48,23 @@ pub fn spawn_sim(args: &Settings) -> Result<SimChild> {
     cmd.env_remove("NOTIFY_SOCKET")
         .env_remove("WATCHDOG_USEC")
         .env_remove("WATCHDOG_PID");
+    // The sim gets SIGTERM when the thread that started it ends. This is
+    // the main thread, which lives as long as the daemon.
+    let parent = std::process::id() as libc::pid_t;
+    // SAFETY: the closure runs between fork and exec and makes only
+    // async-signal-safe calls (prctl, getppid), allocating nothing.
+    unsafe {
+        cmd.pre_exec(move || {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            // Died between fork and prctl: nobody would signal the sim.
+            if libc::getppid() != parent {
+                return Err(std::io::Error::from_raw_os_error(libc::ESRCH));
+            }
+            Ok(())
+        });
+    }
     let child = cmd.spawn().with_context(|| {
         format!(
             "starting {} (build it with `cargo build -p babble-sim`)",

@@ -1,3 +1,7 @@
+//! babble-sim: the simulated robot side (`serve`), the offline experiment
+//! runner (`experiment`), the scenario generator (`scenario`), and the
+//! `check` and `fk` helpers for scenario files.
+
 use anyhow::{bail, Context, Result};
 use babble::Signal;
 use babble_robots::scenario::Scenario;

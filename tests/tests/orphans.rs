@@ -1,0 +1,93 @@
+//! A daemon that dies takes its `--sim` child with it: babbled killed with
+//! SIGKILL in lockstep and in real time, its babble-sim must end within
+//! 3 s, and nothing of the killed daemon's node may be left after the
+//! clean-up every next start runs.
+
+use babble_tests::client::Client;
+use babble_tests::{bin, remove_node_leftovers_of, unique_prefix, workspace, Proc, TempDir};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// The pids of `pid`'s children (Linux `/proc/PID/task/*/children`).
+fn children(pid: u32) -> Vec<u32> {
+    let mut out = Vec::new();
+    if let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) {
+        for t in tasks.flatten() {
+            if let Ok(s) = std::fs::read_to_string(t.path().join("children")) {
+                out.extend(s.split_whitespace().filter_map(|v| v.parse::<u32>().ok()));
+            }
+        }
+    }
+    out
+}
+
+/// Running, not a zombie waiting for its reaper.
+fn alive(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .map(|s| {
+            let state = s.rsplit(')').next().unwrap_or("").split_whitespace().next();
+            state != Some("Z")
+        })
+        .unwrap_or(false)
+}
+
+fn kill_daemon_and_watch_its_sim(mode: &[&str]) {
+    let dir = TempDir::new("orphan");
+    let prefix = unique_prefix("orphan");
+    bin("babble-sim", "babble-sim");
+    let mut args = vec![
+        "--scenario",
+        "sim/scenarios/planar10.toml",
+        "--prefix",
+        &prefix,
+        "--sim",
+    ];
+    args.extend_from_slice(mode);
+    let mut d = Proc(
+        Command::new(bin("babbled", "babbled"))
+            .args(&args)
+            .arg("--state-dir")
+            .arg(dir.path().join("state"))
+            .current_dir(workspace())
+            .env("RUST_LOG", "warn")
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let daemon = d.0.id();
+    Client::new(&prefix)
+        .status_where(Duration::from_secs(60), |s| {
+            s.robot_connected != 0 && s.samples > 0
+        })
+        .expect("the daemon never learned from its sim");
+    let sims = children(daemon);
+    assert_eq!(sims.len(), 1, "babbled's children: {sims:?}");
+    let sim = sims[0];
+    d.0.kill().unwrap(); // SIGKILL: no clean-up of its own
+    d.0.wait().unwrap();
+    let deadline = Instant::now() + Duration::from_secs(3);
+    while alive(sim) && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let orphan = alive(sim);
+    if orphan {
+        // SAFETY: kill(2) on the sim this test started, so it is not left.
+        unsafe { libc::kill(sim as i32, libc::SIGKILL) };
+    }
+    let left = remove_node_leftovers_of(&[daemon]);
+    assert!(
+        !orphan,
+        "babble-sim {sim} outlived its killed daemon {daemon} by 3 s"
+    );
+    assert!(left.is_empty(), "left: {left:?}");
+}
+
+#[test]
+fn a_daemon_killed_in_lockstep_takes_its_sim_with_it() {
+    kill_daemon_and_watch_its_sim(&["--lockstep"]);
+}
+
+#[test]
+fn a_daemon_killed_in_real_time_takes_its_sim_with_it() {
+    kill_daemon_and_watch_its_sim(&[]);
+}
