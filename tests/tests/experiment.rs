@@ -441,5 +441,5 @@ fn baxter_learns_to_reach_in_the_sim() {
     std::fs::write(&bad, text).unwrap();
     let out = sim(&["check", "--scenario", bad.to_str().unwrap()]);
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("baxter_left_arm.json"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("baxter_left_arm.urdf"));
 }
