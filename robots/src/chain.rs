@@ -105,42 +105,32 @@ impl Chain {
 
 impl Chain {
     /// Residual (m) of the best damped-least-squares IK attempt to `goal`
-    /// from each start, joint limits enforced; ≈ 0 if reachable.
+    /// from each start, joint limits enforced; ≈ 0 if reachable. The
+    /// Jacobian is taken by forward differences.
     pub fn reach_residual(&self, goal: &[f64], starts: &[Vec<f64>]) -> f64 {
-        use nalgebra::{DMatrix, DVector};
         let m = self.dof();
-        let mut best = f64::INFINITY;
-        let (mut x, mut xp) = ([0.0; 3], [0.0; 3]);
-        for start in starts {
-            let mut q = start.clone();
-            for _ in 0..200 {
-                self.fk(&q, &mut x);
-                let e = DVector::from_fn(3, |r, _| goal[r] - x[r]);
-                let err = e.norm();
-                best = best.min(err);
-                if err < 1e-6 {
-                    return err;
+        let jacobian = |q: &[f64], x: &[f64]| {
+            let mut j = nalgebra::DMatrix::zeros(3, m);
+            let (mut qp, mut xp) = (q.to_vec(), [0.0; 3]);
+            for k in 0..m {
+                let h = 1e-6;
+                qp[k] += h;
+                self.fk(&qp, &mut xp);
+                for r in 0..3 {
+                    j[(r, k)] = (xp[r] - x[r]) / h;
                 }
-                // Numerical Jacobian (forward differences).
-                let mut j = DMatrix::zeros(3, m);
-                for k in 0..m {
-                    let h = 1e-6;
-                    let mut qp = q.clone();
-                    qp[k] += h;
-                    self.fk(&qp, &mut xp);
-                    for r in 0..3 {
-                        j[(r, k)] = (xp[r] - x[r]) / h;
-                    }
-                }
-                let jjt = &j * j.transpose() + DMatrix::identity(3, 3) * 1e-4;
-                let Some(inv) = jjt.try_inverse() else { break };
-                let dq = j.transpose() * inv * e;
-                for (k, v) in q.iter_mut().enumerate() {
-                    *v = (*v + dq[k]).clamp(self.limits[k][0], self.limits[k][1]);
-                }
+                qp[k] = q[k];
             }
-        }
-        best
+            j
+        };
+        crate::reach::residual(
+            goal,
+            starts,
+            &self.limits,
+            200,
+            |q, x| self.fk(q, x),
+            jacobian,
+        )
     }
 }
 

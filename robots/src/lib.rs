@@ -17,6 +17,7 @@ pub mod baxter;
 pub mod chain;
 pub mod generate;
 pub mod planar;
+pub mod reach;
 pub mod robot;
 pub mod scenario;
 pub mod urdf;

@@ -2,7 +2,7 @@
 //! base at the origin, q = 0 stretched along +x. Lengths in metres, angles in
 //! radians; joint k's angle is relative to link k − 1.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlanarArm {
@@ -50,32 +50,17 @@ impl PlanarArm {
     }
 
     /// Whether `goal` can be reached within the joint limits: damped least
-    /// squares IK with clamping from `starts` (tolerance in metres). Returns
-    /// the residual distance of the best attempt.
+    /// squares IK with clamping from `starts`. Returns the residual
+    /// distance of the best attempt (m).
     pub fn reach_residual(&self, goal: &[f64], starts: &[Vec<f64>]) -> f64 {
-        let mut best = f64::INFINITY;
-        let mut x = [0.0; 2];
-        for start in starts {
-            let mut q = start.clone();
-            for _ in 0..300 {
-                self.fk(&q, &mut x);
-                let e = DVector::from_column_slice(&[goal[0] - x[0], goal[1] - x[1]]);
-                let err = e.norm();
-                best = best.min(err);
-                if err < 1e-6 {
-                    return err;
-                }
-                let j = self.jacobian(&q);
-                let lambda2 = 1e-4;
-                let jjt = &j * j.transpose() + DMatrix::identity(2, 2) * lambda2;
-                let Some(inv) = jjt.try_inverse() else { break };
-                let dq = j.transpose() * inv * e;
-                for (k, v) in q.iter_mut().enumerate() {
-                    *v = (*v + dq[k]).clamp(self.limits[k][0], self.limits[k][1]);
-                }
-            }
-        }
-        best
+        crate::reach::residual(
+            goal,
+            starts,
+            &self.limits,
+            300,
+            |q, x| self.fk(q, x),
+            |q, _| self.jacobian(q),
+        )
     }
 }
 

@@ -83,44 +83,7 @@ enum Cmd {
     /// arm): goals on a grid over its reachable region, test goals, a home
     /// posture and learning parameters derived from its reach
     /// (docs/scenarios.md, "Generated scenarios").
-    Scenario {
-        /// The arm's URDF file (with --base and --tip).
-        #[arg(long)]
-        urdf: Option<PathBuf>,
-        /// The chain's base link.
-        #[arg(long)]
-        base: Option<String>,
-        /// The chain's tip link (its origin is the end effector).
-        #[arg(long)]
-        tip: Option<String>,
-        /// Instead of --urdf: a planar arm of these link lengths, L1,L2,… (m).
-        #[arg(long)]
-        planar: Option<String>,
-        /// With --planar: LOW,HIGH for every joint, or one pair for all (rad) [default: -pi,pi].
-        #[arg(long, allow_hyphen_values = true)]
-        limits: Option<String>,
-        /// Home posture Q1,Q2,… (rad) [default: chosen away from the limits and singularities].
-        #[arg(long, allow_hyphen_values = true)]
-        home: Option<String>,
-        /// The region to reach, XMIN,XMAX,YMIN,YMAX[,ZMIN,ZMAX] (m) [default: all the arm reaches].
-        #[arg(long = "box", allow_hyphen_values = true)]
-        region: Option<String>,
-        /// Goal grid spacing (m) [default: the smallest of reach/10 · 1.25^k with at most 200 goals].
-        #[arg(long)]
-        spacing: Option<f64>,
-        /// Number of test goals.
-        #[arg(long, default_value_t = 100)]
-        test: usize,
-        /// Seed of the sampling (and the scenario's seed).
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Scenario name [default: the output file's stem].
-        #[arg(long)]
-        name: Option<String>,
-        /// Where to write the scenario (TOML).
-        #[arg(long)]
-        out: PathBuf,
-    },
+    Scenario(scenario_cmd::ScenarioArgs),
     /// Print the tip position (m) of a posture (rad) of a scenario's robot.
     Fk {
         #[arg(long)]
@@ -317,46 +280,13 @@ fn main() -> Result<()> {
             };
             babble_sim::serve::serve(&sc, &opt, &stop)?;
         }
-        Cmd::Scenario {
-            urdf,
-            base,
-            tip,
-            planar,
-            limits,
-            home,
-            region,
-            spacing,
-            test,
-            seed,
-            name,
-            out,
-        } => {
+        Cmd::Scenario(args) => {
             let command = std::env::args()
+                .skip(1)
                 .map(|a| if a.contains(' ') { format!("{a:?}") } else { a })
                 .collect::<Vec<_>>()
                 .join(" ");
-            let command = command.replacen(
-                &std::env::args().next().unwrap_or_default(),
-                "babble-sim",
-                1,
-            );
-            scenario_cmd::scenario(
-                scenario_cmd::ScenarioArgs {
-                    urdf,
-                    base,
-                    tip,
-                    planar,
-                    limits,
-                    home,
-                    region,
-                    spacing,
-                    test,
-                    seed,
-                    name,
-                    out,
-                },
-                command,
-            )?;
+            scenario_cmd::scenario(args, format!("babble-sim {command}"))?;
         }
         Cmd::Fk { scenario, json, q } => scenario_cmd::fk(&scenario, &q, json)?,
         Cmd::Check { scenario } => {

@@ -57,18 +57,44 @@ fn relative(path: &Path, from: &Path) -> Result<String> {
     Ok(out.to_string_lossy().into_owned())
 }
 
+/// `babble-sim scenario`'s flags.
+#[derive(clap::Args)]
 pub struct ScenarioArgs {
+    /// The arm's URDF file (with --base and --tip).
+    #[arg(long)]
     pub urdf: Option<PathBuf>,
+    /// The chain's base link.
+    #[arg(long)]
     pub base: Option<String>,
+    /// The chain's tip link (its origin is the end effector).
+    #[arg(long)]
     pub tip: Option<String>,
+    /// Instead of --urdf: a planar arm of these link lengths, L1,L2,… (m).
+    #[arg(long)]
     pub planar: Option<String>,
+    /// With --planar: LOW,HIGH for every joint, or one pair for all (rad) [default: -pi,pi].
+    #[arg(long, allow_hyphen_values = true)]
     pub limits: Option<String>,
+    /// Home posture Q1,Q2,… (rad) [default: chosen away from the limits and singularities].
+    #[arg(long, allow_hyphen_values = true)]
     pub home: Option<String>,
+    /// The region to reach, XMIN,XMAX,YMIN,YMAX[,ZMIN,ZMAX] (m) [default: all the arm reaches].
+    #[arg(long = "box", allow_hyphen_values = true)]
     pub region: Option<String>,
+    /// Goal grid spacing (m) [default: the smallest of reach/10 · 1.25^k with at most 200 goals].
+    #[arg(long)]
     pub spacing: Option<f64>,
+    /// Number of test goals.
+    #[arg(long, default_value_t = 100)]
     pub test: usize,
+    /// Seed of the sampling (and the scenario's seed).
+    #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Scenario name [default: the output file's stem].
+    #[arg(long)]
     pub name: Option<String>,
+    /// Where to write the scenario (TOML).
+    #[arg(long)]
     pub out: PathBuf,
 }
 

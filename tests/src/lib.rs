@@ -269,6 +269,25 @@ impl Drop for Proc {
     }
 }
 
+/// `babbled --scenario SCENARIO --prefix PREFIX --sim --state-dir STATE`
+/// run from the workspace, with babble-sim built for `--sim` to start;
+/// the caller adds the mode (`--lockstep`) and anything else.
+pub fn daemon_with_sim(scenario: &str, prefix: &str, state: &Path) -> Command {
+    bin("babble-sim", "babble-sim");
+    let mut c = Command::new(bin("babbled", "babbled"));
+    c.args([
+        "--scenario",
+        scenario,
+        "--prefix",
+        prefix,
+        "--sim",
+        "--state-dir",
+    ])
+    .arg(state)
+    .current_dir(workspace());
+    c
+}
+
 /// Runs `babblectl --prefix PREFIX ARGS…` from the workspace.
 pub fn babblectl(prefix: &str, args: &[&str]) -> std::process::Output {
     Command::new(bin("babblectl", "babblectl"))

@@ -1,7 +1,7 @@
 //! babblectl as an operator runs it: every verb against a real babbled +
 //! babble-sim (lockstep) over real iceoryx2 services, and the error paths.
 
-use babble_tests::{bin, unique_prefix, workspace, Proc, TempDir};
+use babble_tests::{bin, daemon_with_sim, unique_prefix, Proc, TempDir};
 use serde_json::Value;
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
@@ -20,23 +20,16 @@ fn stderr(o: &Output) -> String {
 fn every_verb_against_a_running_daemon() {
     let dir = TempDir::new("ctl");
     let prefix = unique_prefix("ctl");
-    bin("babble-sim", "babble-sim");
     let _d = Proc(
-        Command::new(bin("babbled", "babbled"))
-            .args([
-                "--scenario",
-                "sim/scenarios/planar10.toml",
-                "--prefix",
-                &prefix,
-                "--lockstep",
-                "--sim",
-                "--state-dir",
-            ])
-            .arg(dir.path().join("state"))
-            .current_dir(workspace())
-            .env("RUST_LOG", "warn")
-            .spawn()
-            .unwrap(),
+        daemon_with_sim(
+            "sim/scenarios/planar10.toml",
+            &prefix,
+            &dir.path().join("state"),
+        )
+        .arg("--lockstep")
+        .env("RUST_LOG", "warn")
+        .spawn()
+        .unwrap(),
     );
     // Wait until a few epochs have been learned.
     let deadline = Instant::now() + Duration::from_secs(60);

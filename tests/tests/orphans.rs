@@ -4,8 +4,8 @@
 //! clean-up every next start runs.
 
 use babble_tests::client::Client;
-use babble_tests::{bin, remove_node_leftovers_of, unique_prefix, workspace, Proc, TempDir};
-use std::process::{Command, Stdio};
+use babble_tests::{daemon_with_sim, remove_node_leftovers_of, unique_prefix, Proc, TempDir};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 /// The pids of `pid`'s children (Linux `/proc/PID/task/*/children`).
@@ -34,25 +34,17 @@ fn alive(pid: u32) -> bool {
 fn kill_daemon_and_watch_its_sim(mode: &[&str]) {
     let dir = TempDir::new("orphan");
     let prefix = unique_prefix("orphan");
-    bin("babble-sim", "babble-sim");
-    let mut args = vec![
-        "--scenario",
-        "sim/scenarios/planar10.toml",
-        "--prefix",
-        &prefix,
-        "--sim",
-    ];
-    args.extend_from_slice(mode);
     let mut d = Proc(
-        Command::new(bin("babbled", "babbled"))
-            .args(&args)
-            .arg("--state-dir")
-            .arg(dir.path().join("state"))
-            .current_dir(workspace())
-            .env("RUST_LOG", "warn")
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
+        daemon_with_sim(
+            "sim/scenarios/planar10.toml",
+            &prefix,
+            &dir.path().join("state"),
+        )
+        .args(mode)
+        .env("RUST_LOG", "warn")
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap(),
     );
     let daemon = d.0.id();
     Client::new(&prefix)

@@ -3,7 +3,9 @@
 //! lockstep against babble-sim, all as real processes.
 
 use babble_tests::client::Client;
-use babble_tests::{babblectl, babblectl_json, bin, unique_prefix, workspace, Proc, TempDir};
+use babble_tests::{
+    babblectl, babblectl_json, bin, daemon_with_sim, unique_prefix, workspace, Proc, TempDir,
+};
 use serde_json::Value;
 use std::process::{Command, Output};
 use std::time::Duration;
@@ -272,25 +274,18 @@ fn logged_rmse(log: &str, epoch: u64) -> f64 {
 fn babbled_learns_a_ur5e_in_lockstep_and_babblectl_serves_its_3d_task_space() {
     let dir = TempDir::new("ur5e");
     let prefix = unique_prefix("ur5e");
-    bin("babble-sim", "babble-sim");
     let log_path = dir.path().join("babbled.log");
     let d = Proc(
-        Command::new(bin("babbled", "babbled"))
-            .args([
-                "--scenario",
-                "sim/scenarios/ur5e.toml",
-                "--prefix",
-                &prefix,
-                "--lockstep",
-                "--sim",
-                "--state-dir",
-            ])
-            .arg(dir.path().join("state"))
-            .current_dir(workspace())
-            .env("RUST_LOG", "info")
-            .stderr(std::fs::File::create(&log_path).unwrap())
-            .spawn()
-            .unwrap(),
+        daemon_with_sim(
+            "sim/scenarios/ur5e.toml",
+            &prefix,
+            &dir.path().join("state"),
+        )
+        .arg("--lockstep")
+        .env("RUST_LOG", "info")
+        .stderr(std::fs::File::create(&log_path).unwrap())
+        .spawn()
+        .unwrap(),
     );
     let c = Client::new(&prefix);
     let st = c

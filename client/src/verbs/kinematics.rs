@@ -5,7 +5,20 @@ use crate::cli::Solver;
 use crate::conn::Conn;
 use crate::output::{kin_json, kin_ok, print, vector};
 use crate::Failure;
-use babble_protocol::{answer, solver, IkRequest, Status, MAX_DIM, MAX_JOINTS, PROTOCOL_VERSION};
+use babble_protocol::{
+    answer, solver, IkRequest, KinematicsAnswer, Status, MAX_DIM, MAX_JOINTS, PROTOCOL_VERSION,
+};
+
+/// The answer's JSON document; a refusal is an error carrying the reason
+/// (printed as JSON first with `--json`).
+fn answered(a: &KinematicsAnswer, j: bool) -> Result<serde_json::Value, Failure> {
+    let doc = kin_json(a);
+    if a.status != answer::OK && j {
+        print(j, &doc, "");
+    }
+    kin_ok(a)?;
+    Ok(doc)
+}
 
 /// The branch index `b` names: an index, or a name the daemon lists.
 fn branch_index(c: &mut Conn, b: Option<String>) -> Result<u32, Failure> {
@@ -62,11 +75,7 @@ pub fn ik(
         r.q_from[..q.len()].copy_from_slice(q);
     }
     let a = c.ik(r)?;
-    let doc = kin_json(&a);
-    if a.status != answer::OK && j {
-        print(j, &doc, "");
-    }
-    kin_ok(&a)?;
+    let doc = answered(&a, j)?;
     print(
         j,
         &doc,
@@ -101,11 +110,7 @@ fn predicted(x: &[f64]) -> String {
 pub fn fk(c: &mut Conn, st: &Status, q: &[f64], j: bool) -> Result<(), Failure> {
     count("posture", q, st.joints, "joints")?;
     let a = c.fk(q)?;
-    let doc = kin_json(&a);
-    if a.status != answer::OK && j {
-        print(j, &doc, "");
-    }
-    kin_ok(&a)?;
+    let doc = answered(&a, j)?;
     print(
         j,
         &doc,
