@@ -401,6 +401,16 @@ fn list(v: &[f64]) -> String {
     format!("[{}]", parts.join(", "))
 }
 
+/// `key = [ … ]`, one goal a line, after a comment counting them.
+fn goal_list(s: &mut String, key: &str, goals: &[Vec<f64>], what: &str) {
+    let _ = writeln!(s, "# {} {what}", goals.len());
+    let _ = writeln!(s, "{key} = [");
+    for g in goals {
+        let _ = writeln!(s, "  {},", list(g));
+    }
+    s.push_str("]\n");
+}
+
 #[allow(clippy::too_many_arguments)]
 fn write_toml(
     req: &Request,
@@ -490,26 +500,19 @@ fn write_toml(
         w.join(", ")
     );
     s.push_str("\n[goals]\n");
-    let _ = writeln!(
-        s,
-        "# {} training goals (x_home is added by the loader)",
-        train.len()
+    goal_list(
+        &mut s,
+        "train",
+        train,
+        "training goals (x_home is added by the loader)",
     );
-    s.push_str("train = [\n");
-    for g in train {
-        let _ = writeln!(s, "  {},", list(g));
-    }
-    s.push_str("]\n");
-    let _ = writeln!(
-        s,
-        "# {} test goals: tips of uniform random postures inside the region",
-        test.len()
+    goal_list(
+        &mut s,
+        "test",
+        test,
+        "test goals: tips of uniform random postures inside the region",
     );
-    s.push_str("test = [\n");
-    for g in test {
-        let _ = writeln!(s, "  {},", list(g));
-    }
-    s.push_str("]\n\n[learning]\n");
+    s.push_str("\n[learning]\n");
     let _ = writeln!(s, "radius = {:.6}          # r = 0.1 R (m)", 0.1 * reach);
     let _ = writeln!(
         s,
