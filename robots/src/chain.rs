@@ -108,29 +108,32 @@ impl Chain {
     /// from each start, joint limits enforced; ≈ 0 if reachable. The
     /// Jacobian is taken by forward differences.
     pub fn reach_residual(&self, goal: &[f64], starts: &[Vec<f64>]) -> f64 {
-        let m = self.dof();
-        let jacobian = |q: &[f64], x: &[f64]| {
-            let mut j = nalgebra::DMatrix::zeros(3, m);
-            let (mut qp, mut xp) = (q.to_vec(), [0.0; 3]);
-            for k in 0..m {
-                let h = 1e-6;
-                qp[k] += h;
-                self.fk(&qp, &mut xp);
-                for r in 0..3 {
-                    j[(r, k)] = (xp[r] - x[r]) / h;
-                }
-                qp[k] = q[k];
-            }
-            j
-        };
         crate::reach::residual(
             goal,
             starts,
             &self.limits,
             200,
             |q, x| self.fk(q, x),
-            jacobian,
+            |q, x| self.jacobian(q, x),
         )
+    }
+
+    /// The 3 × m position Jacobian ∂x/∂q at `q` by forward differences
+    /// (step 10⁻⁶), `x` being the tip position at `q`.
+    pub fn jacobian(&self, q: &[f64], x: &[f64]) -> nalgebra::DMatrix<f64> {
+        let m = self.dof();
+        let mut j = nalgebra::DMatrix::zeros(3, m);
+        let (mut qp, mut xp) = (q.to_vec(), [0.0; 3]);
+        for k in 0..m {
+            let h = 1e-6;
+            qp[k] += h;
+            self.fk(&qp, &mut xp);
+            for r in 0..3 {
+                j[(r, k)] = (xp[r] - x[r]) / h;
+            }
+            qp[k] = q[k];
+        }
+        j
     }
 }
 

@@ -163,19 +163,7 @@ fn in_box(x: &[f64], region: &Option<Vec<[f64; 2]>>) -> bool {
 
 /// √det(J Jᵀ) of the position Jacobian (forward differences).
 fn manipulability(robot: &Robot, q: &[f64]) -> f64 {
-    let (n, m) = (robot.dim(), robot.dof());
-    let x0 = robot.fk_vec(q);
-    let mut j = nalgebra::DMatrix::zeros(n, m);
-    let mut qp = q.to_vec();
-    for k in 0..m {
-        let h = 1e-6;
-        qp[k] += h;
-        let x = robot.fk_vec(&qp);
-        for r in 0..n {
-            j[(r, k)] = (x[r] - x0[r]) / h;
-        }
-        qp[k] = q[k];
-    }
+    let j = robot.jacobian(q);
     (&j * j.transpose()).determinant().max(0.0).sqrt()
 }
 
@@ -471,7 +459,12 @@ fn write_toml(
                 "kind = \"planar\"\nlinks = {}                  # m",
                 list(links)
             );
-            let lim: Vec<String> = robot.limits().iter().map(|p| list(p)).collect();
+            // Limits at full precision: the goals were checked against them.
+            let lim: Vec<String> = robot
+                .limits()
+                .iter()
+                .map(|[a, b]| format!("[{a:?}, {b:?}]"))
+                .collect();
             let _ = writeln!(s, "joint_limits = [{}]   # rad", lim.join(", "));
         }
     }

@@ -30,7 +30,7 @@ impl PlanarArm {
     }
 
     /// 2×m Jacobian ∂x/∂q.
-    fn jacobian(&self, q: &[f64]) -> DMatrix<f64> {
+    pub fn jacobian(&self, q: &[f64]) -> DMatrix<f64> {
         let m = self.dof();
         let mut cum = Vec::with_capacity(m);
         let mut a = 0.0;

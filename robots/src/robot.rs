@@ -67,6 +67,14 @@ impl Robot {
             Robot::Chain(c) => c.reach_residual(goal, starts),
         }
     }
+    /// The n × m position Jacobian ∂x/∂q at `q` (analytic for a planar
+    /// arm, forward differences for a chain).
+    pub fn jacobian(&self, q: &[f64]) -> nalgebra::DMatrix<f64> {
+        match self {
+            Robot::Planar(a) => a.jacobian(q),
+            Robot::Chain(c) => c.jacobian(q, &self.fk_vec(q)),
+        }
+    }
     /// Largest distance from the base the end effector can have (metres).
     pub fn max_reach(&self) -> f64 {
         match self {
