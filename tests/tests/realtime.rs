@@ -3,10 +3,10 @@
 
 use babble_protocol::{answer, run_mode};
 use babble_tests::client::Client;
-use babble_tests::{bin, unique_prefix, workspace, Proc, TempDir};
+use babble_tests::{bin, node_entries_of, unique_prefix, workspace, Proc, TempDir};
 use serde_json::Value;
 use std::process::{Command, Stdio};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// planar10.toml's joint limits as its file writes them (rad), which are
 /// not π and π/2 to the bit.
@@ -124,6 +124,7 @@ fn a_killed_robot_means_hold_and_a_restarted_one_resumes() {
         .status_where(Duration::from_secs(60), |s| s.samples >= 3)
         .expect("no samples");
     assert_eq!(s.mode, run_mode::INTRINSIC);
+    let dead = robot.0.id();
     robot.0.kill().unwrap(); // SIGKILL: no goodbye
     robot.0.wait().unwrap();
     let h = c
@@ -139,11 +140,19 @@ fn a_killed_robot_means_hold_and_a_restarted_one_resumes() {
     let still = c
         .status_where(Duration::from_secs(5), |s| s.mode == run_mode::HOLD)
         .unwrap();
-    // The dead sim's shared memory and node files were removed at once.
+    // The dead sim's node is removed. The daemon does it when the robot
+    // falls silent; another test's process creating its node may do it
+    // first (iceoryx2's dead-node cleanup is machine-wide), so what is
+    // checked is that it is gone, not who removed it.
+    let gone = Instant::now() + Duration::from_secs(2);
+    while !node_entries_of(&[dead]).is_empty() && Instant::now() < gone {
+        std::thread::sleep(Duration::from_millis(20));
+    }
     let text = std::fs::read_to_string(&log).unwrap();
     assert!(
-        text.contains("removed the IPC resources of") && text.contains("dead process node"),
-        "{text}"
+        node_entries_of(&[dead]).is_empty(),
+        "the dead sim {dead} left {:?}\n{text}",
+        node_entries_of(&[dead])
     );
     assert!(
         still.samples <= h.samples + 1,
