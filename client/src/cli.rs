@@ -85,6 +85,10 @@ pub enum Cmd {
         #[command(subcommand)]
         cmd: BenchCmd,
     },
+    /// The protocol as JSON: every message's type name, size and fields,
+    /// the constants, and every service with its QoS (no daemon needed;
+    /// bindings in other languages check themselves against it).
+    Protocol,
     /// Shell completions on stdout.
     Completions {
         shell: clap_complete::Shell,

@@ -50,6 +50,10 @@ fn run(cli: Cli) -> Result<(), Failure> {
         );
         return Ok(());
     }
+    if let Cmd::Protocol = cli.cmd {
+        output::print(true, &babble_protocol::layout::describe(), "");
+        return Ok(());
+    }
     checks::before_connecting(&cli.cmd)?;
     let mut c = Conn::open(&cli.prefix)?;
     let st = c.status(Duration::from_millis(2500))?;
@@ -73,7 +77,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
         Cmd::Bench {
             cmd: BenchCmd::Ik { n, poll_us },
         } => verbs::bench::ik(&mut c, &st, n, poll_us, j),
-        Cmd::Completions { .. } => unreachable!("handled above"),
+        Cmd::Completions { .. } | Cmd::Protocol => unreachable!("handled above"),
     }
 }
 

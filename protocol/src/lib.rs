@@ -7,6 +7,7 @@
 //! values. Service names and QoS are defined once, in [`services`].
 
 pub mod clock;
+pub mod layout;
 pub mod messages;
 pub mod node_leftovers;
 pub mod repair;

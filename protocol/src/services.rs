@@ -35,6 +35,11 @@ pub const MAX_CLIENTS: usize = 32;
 pub const MAX_ACTIVE_REQUESTS: usize = 8;
 pub const MAX_SUBSCRIBERS: usize = 16;
 pub const MAX_NODES: usize = 64;
+pub const MAX_PUBLISHERS: usize = 2;
+pub const MAX_SERVERS: usize = 1;
+pub const RESPONSE_BUFFER: usize = 2;
+/// Notifiers per event service: every client plus the daemon's own.
+pub const MAX_NOTIFIERS: usize = MAX_CLIENTS + 4;
 
 use super::repair::{self, Repair};
 use core::fmt::Debug;
@@ -161,7 +166,7 @@ pub fn pubsub<S: Service, T: Debug + ZeroCopySend + 'static>(
     open_or_repair(node, &n, MessagingPattern::PublishSubscribe, || {
         node.service_builder(&n)
             .publish_subscribe::<T>()
-            .max_publishers(2)
+            .max_publishers(MAX_PUBLISHERS)
             .max_subscribers(MAX_SUBSCRIBERS)
             .subscriber_max_buffer_size(buffer)
             .history_size(0)
@@ -185,10 +190,10 @@ pub fn reqresp<
     open_or_repair(node, &n, MessagingPattern::RequestResponse, || {
         node.service_builder(&n)
             .request_response::<Req, Resp>()
-            .max_servers(1)
+            .max_servers(MAX_SERVERS)
             .max_clients(MAX_CLIENTS)
             .max_active_requests_per_client(MAX_ACTIVE_REQUESTS)
-            .max_response_buffer_size(2)
+            .max_response_buffer_size(RESPONSE_BUFFER)
             .enable_safe_overflow_for_requests(true)
             .enable_safe_overflow_for_responses(true)
             .max_nodes(MAX_NODES)
@@ -206,7 +211,7 @@ pub fn event<S: Service>(
     open_or_repair(node, &n, MessagingPattern::Event, || {
         node.service_builder(&n)
             .event()
-            .max_notifiers(MAX_CLIENTS + 4)
+            .max_notifiers(MAX_NOTIFIERS)
             .max_listeners(MAX_SUBSCRIBERS)
             .max_nodes(MAX_NODES)
             .open_or_create()
