@@ -67,8 +67,8 @@ class Status:
             units=st.units,
             branch=st.branch,
             robot_connected=st.robot_connected != 0,
-            q=np.array(st.q[: min(st.joints, m.MAX_JOINTS)]),
-            x=np.array(st.x[: min(st.dim, m.MAX_DIM)]),
+            q=m.floats(st.q, min(st.joints, m.MAX_JOINTS)),
+            x=m.floats(st.x, min(st.dim, m.MAX_DIM)),
             reason=str(st.reason),
             last_demo=str(st.last_demo),
             strategy_event=str(st.strategy_event),
@@ -84,6 +84,7 @@ class Status:
 
 
 _SOLVERS = {m.solver.LLM: "llm", m.solver.OARBF: "oarbf"}
+_SOLVER_CODES = {None: m.solver.DEFAULT, "llm": m.solver.LLM, "oarbf": m.solver.OARBF}
 
 
 @dataclass
@@ -100,16 +101,16 @@ class Kinematics:
     reason: str
 
     @staticmethod
-    def of(a):
+    def of(a, reason):
         return Kinematics(
-            q=np.array(a.q[: min(a.joints, m.MAX_JOINTS)]),
-            x=np.array(a.x[: min(a.dim, m.MAX_DIM)]),
+            q=m.floats(a.q, min(a.joints, m.MAX_JOINTS)),
+            x=m.floats(a.x, min(a.dim, m.MAX_DIM)),
             iterations=a.iterations,
             converged=a.converged != 0,
             solver=_SOLVERS.get(a.solver, "default"),
             branch=a.branch,
             outside_learned=a.outside_learned != 0,
-            reason=str(a.reason),
+            reason=reason,
         )
 
 
@@ -315,25 +316,26 @@ class Client:
         only, move the target there in this many straight steps."""
         r = m.IkRequest(version=m.PROTOCOL_VERSION)
         r.dim = _fill(r.x, np.ravel(x), "position")
-        codes = {None: m.solver.DEFAULT, "llm": m.solver.LLM, "oarbf": m.solver.OARBF}
-        if solver not in codes:
+        if solver not in _SOLVER_CODES:
             raise Rejected(f"unknown solver {solver!r}; use None, 'llm' or 'oarbf'")
-        r.solver = codes[solver]
+        r.solver = _SOLVER_CODES[solver]
         r.branch = self._branch_index(branch)
         if q_from is not None:
             r.joints_from = _fill(r.q_from, np.ravel(q_from), "q_from")
         r.track_steps = int(track)
         a = self._ask(self._ik, r, m.KinematicsAnswer)
-        _raise_for(a.status, str(a.reason))
-        return Kinematics.of(a)
+        reason = str(a.reason)
+        _raise_for(a.status, reason)
+        return Kinematics.of(a, reason)
 
     def fk(self, q):
         """Predicted end-effector position (m) for posture ``q`` (rad)."""
         r = m.FkRequest(version=m.PROTOCOL_VERSION)
         r.joints = _fill(r.q, np.ravel(q), "posture")
         a = self._ask(self._fk, r, m.KinematicsAnswer)
-        _raise_for(a.status, str(a.reason))
-        return Kinematics.of(a)
+        reason = str(a.reason)
+        _raise_for(a.status, reason)
+        return Kinematics.of(a, reason)
 
     def demo(self, x):
         """Demonstrates goal ``x`` (m); the daemon's verdict (§4.2)."""

@@ -9,6 +9,8 @@ difference. Units: metres, radians, nanoseconds (CLOCK_MONOTONIC).
 
 import ctypes
 
+import numpy as np
+
 PROTOCOL_VERSION = 2
 MAX_JOINTS = 16
 MAX_DIM = 3
@@ -305,10 +307,15 @@ CODES = {
 
 
 def fill(array, values, what):
-    """Copies ``values`` into a fixed-capacity ctypes array; returns the count."""
-    values = [float(v) for v in values]
-    if len(values) > len(array):
-        raise ValueError(f"{what}: {len(values)} values, at most {len(array)} fit")
-    for i, v in enumerate(values):
-        array[i] = v
-    return len(values)
+    """Copies ``values`` (a sequence of numbers) into a fixed-capacity ctypes
+    array; returns the count."""
+    n = len(values)
+    if n > len(array):
+        raise ValueError(f"{what}: {n} values, at most {len(array)} fit")
+    array[:n] = [float(v) for v in values]
+    return n
+
+
+def floats(array, n):
+    """The first ``n`` values of a ctypes double array, as a numpy copy."""
+    return np.ctypeslib.as_array(array)[:n].copy()

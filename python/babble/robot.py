@@ -92,7 +92,7 @@ class RobotSide:
         elif c.joints != self.joints:
             why = f"{c.joints} joints, the arm has {self.joints}"
         else:
-            q = np.array(c.q[: self.joints])
+            q = m.floats(c.q, self.joints)
             if not np.all(np.isfinite(q)):
                 why = "a joint value is not finite"
         if why is not None:
