@@ -28,6 +28,11 @@ pub struct Args {
     /// it starts (proves that the systemd watchdog trips).
     #[arg(long, hide = true)]
     pub fault_stall_after_s: Option<f64>,
+    /// Testing only: the learner thread blocks for good this many seconds
+    /// after learning starts, deaf to signals (proves the stall report
+    /// and the stop deadline).
+    #[arg(long, hide = true)]
+    pub fault_hang_after_s: Option<f64>,
     /// Testing only: corrupt the learner's commands before the safety
     /// layer (`explode`: ×1000; `nan:N`: a NaN once N samples were taken).
     #[arg(long, hide = true)]
@@ -57,6 +62,16 @@ impl Args {
             Some(p) => s.with_context(|| format!("configuration {}", p.display())),
             None => s,
         }
+    }
+
+    /// `--fault-hang-after-s` as a duration.
+    pub fn hang_after(&self) -> Result<Option<Duration>> {
+        self.fault_hang_after_s
+            .map(|s| {
+                Duration::try_from_secs_f64(s)
+                    .map_err(|_| anyhow!("--fault-hang-after-s {s}: must be >= 0 seconds"))
+            })
+            .transpose()
     }
 
     /// `--fault-stall-after-s` as a duration.

@@ -56,6 +56,10 @@ pub struct Daemon {
     unsent: Option<(Vec<f64>, u32)>,
     /// Testing only: corrupts the learner's output before the safety layer.
     pub fault_injection: Option<LearnerFault>,
+    /// Testing only (`--fault-hang-after-s`): from then on the learner
+    /// thread blocks for good, deaf to the stop flag, as a thread stuck in
+    /// a library call would.
+    pub hang_at: Option<Instant>,
     refused_demos: u64,
     joint_limits: Vec<[f64; 2]>,
     /// The start posture of a plain learner's one branch (rad).
@@ -117,6 +121,7 @@ impl Daemon {
             q_now,
             x_now,
             rate_hz: w.rate_hz,
+            hang_at: None,
             stats: w.stats,
             safety_fault: None,
             unsent: None,
@@ -190,6 +195,9 @@ impl Daemon {
 
     pub fn publish_status(&mut self, mode: u32) -> Status {
         let s = self.status(mode);
+        if let Ok(mut last) = self.stats.last_status.try_lock() {
+            *last = Some(s);
+        }
         let _ = self.status_pub.send_copy(s);
         let _ = self.status_ev.notify();
         self.last_status = Instant::now();
@@ -490,6 +498,7 @@ impl Daemon {
     /// Feeds one observation to the learner; returns true when the daemon
     /// should stop (--max-epochs reached).
     pub fn observe(&mut self, x: &[f64]) -> Result<bool> {
+        self.stats.observations.fetch_add(1, Ordering::Relaxed);
         self.store.log(&Record::Observe {
             q: self.sess.last_command().to_vec(),
             x: x.to_vec(),
@@ -606,6 +615,25 @@ impl Daemon {
     }
 
     /// Final status and checkpoint on a clean stop.
+    /// The `--fault-hang-after-s` injection: never returns once due.
+    pub fn maybe_hang(&self) {
+        if self.hang_at.is_some_and(|t| Instant::now() >= t) {
+            tracing::warn!("fault injection: the learner thread hangs now, deaf to signals (--fault-hang-after-s)");
+            loop {
+                std::thread::sleep(Duration::from_secs(1));
+            }
+        }
+    }
+
+    /// Whether the learner should be taking observations now (for the
+    /// stall report): learning, not paused, not holding.
+    pub fn expects_progress(&self) -> bool {
+        !self.paused
+            && self.safety_fault.is_none()
+            && self.stats.robot_connected.load(Ordering::Relaxed)
+            && !self.stats.robot_estop.load(Ordering::Relaxed)
+    }
+
     pub fn finish(&mut self) -> Result<Status> {
         let s = self.publish_status(run_mode::STOPPED);
         self.checkpoint()?;

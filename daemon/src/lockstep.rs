@@ -2,6 +2,7 @@
 //! sim in lockstep). For tests, benchmarks and demonstrations; no pacing.
 
 use crate::daemon::Daemon;
+use crate::loopstats::Waiting;
 use crate::robot::RobotLink;
 use anyhow::Result;
 use babble_protocol::flags;
@@ -31,9 +32,15 @@ pub fn run(
         }
         d.stats.beat_loop();
         d.stats.beat_learner();
+        d.maybe_hang();
+        d.stats
+            .progress_expected
+            .store(d.expects_progress(), Ordering::Relaxed);
         if d.sess.at_safe_point() {
+            d.stats.waiting_for(Waiting::REQUESTS);
             d.handle_requests()?;
         }
+        d.stats.waiting_for(Waiting::LOG_AND_STATUS);
         d.tick()?;
         if d.paused || d.safety_fault.is_some() {
             std::thread::sleep(Duration::from_millis(20));
@@ -43,9 +50,13 @@ pub fn run(
             continue; // holding: the reason is in status
         };
         seq += 1;
+        d.stats.waiting_for(Waiting::SEND_COMMAND);
         link.send(seq, mode, &q)?;
         let st = loop {
-            if let Some(st) = link.wait_for(seq, Duration::from_secs(1), SPIN)? {
+            d.stats.waiting_for(Waiting::ROBOT_STATE);
+            let answer = link.wait_for(seq, Duration::from_secs(1), SPIN)?;
+            d.stats.waiting_for(Waiting::SEND_COMMAND);
+            if let Some(st) = answer {
                 if st.flags & (flags::ESTOP | flags::DISABLED) == 0 {
                     if d.stats.robot_estop.swap(false, Ordering::Relaxed) {
                         tracing::info!("robot enabled again; resuming");
@@ -94,6 +105,7 @@ pub fn run(
         last_tick = now;
         d.q_now.copy_from_slice(st.q.as_slice());
         d.x_now.copy_from_slice(st.x.as_slice());
+        d.stats.waiting_for(Waiting::LEARNER);
         if d.observe(st.x.as_slice())? {
             break;
         }

@@ -15,6 +15,7 @@ mod checkpoint;
 mod cli;
 mod config;
 mod daemon;
+mod health;
 mod histogram;
 mod journal;
 mod learner;
@@ -30,6 +31,7 @@ mod safety;
 mod session;
 mod startup;
 mod status;
+mod stop;
 mod supervise;
 mod watchdog;
 
@@ -39,6 +41,14 @@ use clap::Parser;
 static ALLOC: alloc_count::Counting = alloc_count::Counting;
 
 fn main() {
+    // First thing, so that a SIGTERM during start-up is a clean stop.
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        if let Err(e) = signal_hook::flag::register(sig, stop.clone()) {
+            eprintln!("babbled: cannot handle signal {sig}: {e}");
+            std::process::exit(1);
+        }
+    }
     tracing_subscriber::fmt()
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .with_writer(std::io::stderr)
@@ -51,15 +61,23 @@ fn main() {
         if args.check_config {
             check::check_config(&s)
         } else {
-            let fault = args
-                .fault_learner
-                .as_deref()
-                .map(daemon::LearnerFault::parse)
-                .transpose()?;
-            run::run(s, args.stall_after()?, fault)
+            let faults = run::Faults {
+                stall_after: args.stall_after()?,
+                hang_after: args.hang_after()?,
+                learner: args
+                    .fault_learner
+                    .as_deref()
+                    .map(daemon::LearnerFault::parse)
+                    .transpose()?,
+            };
+            run::run(s, stop, faults)
         }
     });
     if let Err(e) = r {
+        if let Some(s) = e.downcast_ref::<stop::Stopped>() {
+            tracing::info!("{s}");
+            return;
+        }
         eprintln!("babbled: {e:#}");
         std::process::exit(1);
     }

@@ -19,7 +19,7 @@
 
 use crate::alloc_count;
 use crate::daemon::Daemon;
-use crate::loopstats::LoopStats;
+use crate::loopstats::{LoopStats, Waiting};
 use crate::robot::RobotLink;
 use crate::safety;
 use anyhow::{anyhow, Result};
@@ -394,8 +394,13 @@ pub fn learn(d: &mut Daemon, sh: &Shared) -> Result<()> {
     let mut overruns_seen = 0u64;
     let mut last_overrun_check = std::time::Instant::now();
     while !sh.stop.load(Ordering::Relaxed) {
+        sh.stats.waiting_for(Waiting::CONTROL_LOOP);
         std::thread::park_timeout(Duration::from_millis(20));
         sh.stats.beat_learner();
+        d.maybe_hang();
+        sh.stats
+            .progress_expected
+            .store(d.expects_progress(), Ordering::Relaxed);
         // Before publishing: a hold status must carry its reason.
         let connected = sh.stats.robot_connected.load(Ordering::Relaxed);
         let estop = sh.stats.robot_estop.load(Ordering::Relaxed);
@@ -434,11 +439,13 @@ pub fn learn(d: &mut Daemon, sh: &Shared) -> Result<()> {
             }
             d.q_now.copy_from_slice(obs.q.as_slice());
             d.x_now.copy_from_slice(obs.x.as_slice());
+            sh.stats.waiting_for(Waiting::LEARNER);
             if d.observe(obs.x.as_slice())? {
                 return Ok(());
             }
         }
         if !outstanding {
+            sh.stats.waiting_for(Waiting::REQUESTS);
             d.handle_requests()?;
             if !d.paused {
                 if let Some((q, m)) = d.next_safe_command() {
@@ -464,7 +471,7 @@ pub fn first_observation(sh: &Shared, timeout: Duration) -> Result<Obs> {
             return Ok(o);
         }
         if sh.stop.load(Ordering::Relaxed) {
-            return Err(anyhow!("stopped while moving to the start posture"));
+            return Err(crate::stop::Stopped("while moving to the start posture").into());
         }
         if std::time::Instant::now() > deadline {
             return Err(anyhow!(

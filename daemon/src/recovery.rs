@@ -12,7 +12,11 @@ use babble_robots::scenario::Scenario;
 
 /// The session as it was: the newest loadable snapshot plus the log after
 /// it, replayed. `None`: an empty state directory.
-pub fn recover_state(s: &Settings, sc: &Scenario) -> Result<Option<(Session, Store)>> {
+pub fn recover_state(
+    s: &Settings,
+    sc: &Scenario,
+    stop: &dyn Fn() -> bool,
+) -> Result<Option<(Session, Store)>> {
     let Some(r) = checkpoint::recover(&s.state_dir)? else {
         tracing::info!(
             "{}: no saved state; starting a new learner",
@@ -53,7 +57,19 @@ pub fn recover_state(s: &Settings, sc: &Scenario) -> Result<Option<(Session, Sto
             r.records.len()
         );
     }
-    let rep = replay::replay(&mut sess, &r.records)?;
+    tracing::info!(
+        "replaying {} logged records after {} (epoch {epoch0}, sample {samples0})",
+        r.records.len(),
+        r.snapshot.display()
+    );
+    let rep = replay::replay(&mut sess, &r.records, stop).inspect_err(|e| {
+        if e.is::<crate::stop::Stopped>() {
+            tracing::info!(
+                "stopped during the replay: nothing was written; the next start replays {} again",
+                log.display()
+            );
+        }
+    })?;
     tracing::info!(
         epoch = sess.learner.epoch(),
         samples = sess.learner.samples(),

@@ -18,9 +18,18 @@ pub struct Replayed {
     pub home_requests: usize,
 }
 
-pub fn replay(sess: &mut Session, records: &[Record]) -> Result<Replayed> {
+/// Records between two looks at `stop`.
+const STOP_EVERY: usize = 1024;
+
+/// `stop`: checked every [`STOP_EVERY`] records; a stop ends the replay
+/// with [`Stopped`](crate::stop::Stopped) and nothing written (the log is
+/// replayed again at the next start).
+pub fn replay(sess: &mut Session, records: &[Record], stop: &dyn Fn() -> bool) -> Result<Replayed> {
     let mut r = Replayed::default();
     for (k, rec) in records.iter().enumerate() {
+        if k % STOP_EVERY == 0 && stop() {
+            return Err(crate::stop::Stopped("during the replay of the sample log").into());
+        }
         match rec {
             Record::Observe { q, x } => {
                 let (qc, _) = sess.next_command();

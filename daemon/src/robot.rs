@@ -228,7 +228,7 @@ impl RobotLink {
         let deadline = Instant::now() + timeout;
         loop {
             if stop() {
-                return Err(anyhow!("stopped while waiting for the robot"));
+                return Err(crate::stop::Stopped("while waiting for the robot").into());
             }
             self.send(seq, babble_protocol::mode::EXPLOIT, q)?;
             if let Some(st) = self.wait_for(seq, Duration::from_millis(100), Duration::ZERO)? {

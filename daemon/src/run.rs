@@ -4,7 +4,8 @@
 use crate::checkpoint::Store;
 use crate::config::Settings;
 use crate::daemon::{self, Daemon, Wiring};
-use crate::loopstats::LoopStats;
+use crate::health;
+use crate::loopstats::{LoopStats, Phase};
 use crate::queries::{self, Model};
 use crate::realtime::{self, RtConfig, Shared, Target};
 use crate::recovery::recover_state;
@@ -20,29 +21,51 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-pub fn run(
-    args: Settings,
-    stall_after: Option<Duration>,
-    fault: Option<daemon::LearnerFault>,
-) -> Result<()> {
+/// Testing only: faults injected to prove the safety nets.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Faults {
+    /// `--fault-stall-after-s`: the loop stops cycling (stoppable).
+    pub stall_after: Option<Duration>,
+    /// `--fault-hang-after-s`: the learner thread blocks for good.
+    pub hang_after: Option<Duration>,
+    /// `--fault-learner`.
+    pub learner: Option<daemon::LearnerFault>,
+}
+
+/// Sets its flag when dropped: the daemon has finished, whichever way.
+struct Finished(Arc<AtomicBool>);
+
+impl Drop for Finished {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+}
+
+/// `stop`: set by SIGTERM and SIGINT (registered by `main` first thing).
+pub fn run(args: Settings, stop: Arc<AtomicBool>, faults: Faults) -> Result<()> {
+    let stats = Arc::new(LoopStats::default());
+    let finished = Finished(Arc::new(AtomicBool::new(false)));
+    crate::stop::deadline(stop.clone(), finished.0.clone(), stats.clone());
+    let (stall_after, fault) = (faults.stall_after, faults.learner);
+    let stopped = || stop.load(Ordering::Relaxed);
     let sc = Scenario::load(&args.scenario)?;
     let mut watchdog = watchdog::Watchdog::from_env()?;
     std::fs::create_dir_all(&args.state_dir)
         .with_context(|| format!("creating state directory {}", args.state_dir.display()))?;
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, stop.clone())?;
-    }
     let _sim = if args.sim {
         Some(spawn_sim(&args)?)
     } else {
         None
     };
-    let saved = recover_state(&args, &sc)?;
+    stats.set_phase(Phase::RECOVERING);
+    let saved = recover_state(&args, &sc, &stopped)?;
+    if stopped() {
+        return Err(crate::stop::Stopped("during start-up").into());
+    }
+    stats.set_phase(Phase::CONNECTING);
     let start_q = saved
         .as_ref()
         .map_or(start_home(&sc), |(sess, _)| sess.gb().command().to_vec());
-    let stats = Arc::new(LoopStats::default());
     let (chans, from_queries, verdicts) = queries::channels();
     let wiring = |model| Wiring {
         prefix: args.prefix.clone(),
@@ -106,8 +129,12 @@ pub fn run(
         let d = Daemon::new(sess, store, wiring(model), q.to_vec(), x.to_vec())?;
         Ok((d, handle))
     };
-    let (mut d, qthread, rt) = if args.lockstep {
+    let (mut d, qthread, rt, health) = if args.lockstep {
         let mut link = robot::RobotLink::open(&args.prefix, sc.robot.limits(), &sc.workspace)?;
+        tracing::info!(
+            "waiting for the robot on prefix '{}' (lockstep)",
+            args.prefix
+        );
         let st = link.handshake(
             1,
             &start_q,
@@ -117,9 +144,17 @@ pub fn run(
         tracing::info!("robot connected on prefix '{}' (lockstep)", args.prefix);
         let (mut d, q) = start_daemon(saved, chans, st.q.as_slice(), st.x.as_slice())?;
         d.fault_injection = fault;
+        d.hang_at = faults.hang_after.map(|h| std::time::Instant::now() + h);
         watchdog.ready(&ready_status(&d, &args.prefix), stats.clone(), stop.clone());
+        stats.set_phase(Phase::LEARNING);
+        let h = health::spawn(
+            &args.prefix,
+            health::STALL_AFTER,
+            stats.clone(),
+            stop.clone(),
+        );
         let r = lockstep::run(&mut d, &mut link, 1, &stop, stall_after);
-        (d, q, r.map(|_| None))
+        (d, q, r.map(|_| None), h)
     } else {
         let sh = Arc::new(Shared {
             outbox: ArrayQueue::new(4),
@@ -161,6 +196,10 @@ pub fn run(
                 .name("control-loop".into())
                 .spawn(move || realtime::control_loop(prefix, jl, ws, cfg, sh))?
         };
+        tracing::info!(
+            "waiting for the robot on prefix '{}' (real time)",
+            args.prefix
+        );
         sh.to_loop
             .push(Target {
                 q: babble_protocol::validate::Joints::from_slice(&start_q),
@@ -186,12 +225,22 @@ pub fn run(
         );
         let (mut d, q) = start_daemon(saved, chans, first.q.as_slice(), first.x.as_slice())?;
         d.fault_injection = fault;
+        d.hang_at = faults.hang_after.map(|h| std::time::Instant::now() + h);
         watchdog.ready(&ready_status(&d, &args.prefix), stats.clone(), stop.clone());
+        stats.set_phase(Phase::LEARNING);
+        // A sample is one motion: allow several before calling it a stall.
+        let per_sample = 2.0 + sc.motion_time_s + args.dwell_s;
+        let stall = health::STALL_AFTER.max(Duration::from_secs_f64(4.0 * per_sample));
+        let h = health::spawn(&args.prefix, stall, stats.clone(), stop.clone());
         let r = realtime::learn(&mut d, &sh);
-        (d, q, r.map(|_| Some((rt, outbox))))
+        (d, q, r.map(|_| Some((rt, outbox))), h)
     };
     stop.store(true, Ordering::Relaxed);
+    stats.set_phase(Phase::STOPPING);
     watchdog.stopping();
+    if let Some(h) = health {
+        let _ = h.join();
+    }
     let rt_thread = match rt {
         Ok(t) => t,
         Err(e) => {

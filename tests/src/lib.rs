@@ -316,6 +316,29 @@ pub fn babblectl_json(prefix: &str, args: &[&str]) -> serde_json::Value {
     })
 }
 
+/// The pids of `pid`'s children (Linux `/proc/PID/task/*/children`).
+pub fn children(pid: u32) -> Vec<u32> {
+    let mut out = Vec::new();
+    if let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) {
+        for t in tasks.flatten() {
+            if let Ok(s) = std::fs::read_to_string(t.path().join("children")) {
+                out.extend(s.split_whitespace().filter_map(|v| v.parse::<u32>().ok()));
+            }
+        }
+    }
+    out
+}
+
+/// Running, not a zombie waiting for its reaper.
+pub fn alive(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .map(|s| {
+            let state = s.rsplit(')').next().unwrap_or("").split_whitespace().next();
+            state != Some("Z")
+        })
+        .unwrap_or(false)
+}
+
 /// A service-name prefix unique to this test process and call.
 pub fn unique_prefix(tag: &str) -> String {
     format!("babble-test-{tag}-{}-{}", std::process::id(), unique())

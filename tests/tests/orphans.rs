@@ -4,32 +4,11 @@
 //! clean-up every next start runs.
 
 use babble_tests::client::Client;
-use babble_tests::{daemon_with_sim, remove_node_leftovers_of, unique_prefix, Proc, TempDir};
+use babble_tests::{
+    alive, children, daemon_with_sim, remove_node_leftovers_of, unique_prefix, Proc, TempDir,
+};
 use std::process::Stdio;
 use std::time::{Duration, Instant};
-
-/// The pids of `pid`'s children (Linux `/proc/PID/task/*/children`).
-fn children(pid: u32) -> Vec<u32> {
-    let mut out = Vec::new();
-    if let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) {
-        for t in tasks.flatten() {
-            if let Ok(s) = std::fs::read_to_string(t.path().join("children")) {
-                out.extend(s.split_whitespace().filter_map(|v| v.parse::<u32>().ok()));
-            }
-        }
-    }
-    out
-}
-
-/// Running, not a zombie waiting for its reaper.
-fn alive(pid: u32) -> bool {
-    std::fs::read_to_string(format!("/proc/{pid}/stat"))
-        .map(|s| {
-            let state = s.rsplit(')').next().unwrap_or("").split_whitespace().next();
-            state != Some("Z")
-        })
-        .unwrap_or(false)
-}
 
 fn kill_daemon_and_watch_its_sim(mode: &[&str]) {
     let dir = TempDir::new("orphan");
