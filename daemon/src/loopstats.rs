@@ -49,6 +49,9 @@ impl Phase {
     pub const CONNECTING: u8 = 2;
     pub const LEARNING: u8 = 3;
     pub const STOPPING: u8 = 4;
+    pub const LEARNER_SETUP: u8 = 5;
+    pub const QUERY_SETUP: u8 = 6;
+    pub const STATUS_SETUP: u8 = 7;
 
     pub fn name(p: u8) -> &'static str {
         match p {
@@ -57,6 +60,9 @@ impl Phase {
             Self::CONNECTING => "connecting to the robot",
             Self::LEARNING => "learning",
             Self::STOPPING => "stopping (final status and checkpoint)",
+            Self::LEARNER_SETUP => "creating the learner and its first checkpoint",
+            Self::QUERY_SETUP => "starting the query thread (its IPC services)",
+            Self::STATUS_SETUP => "opening the status service",
             _ => "unknown",
         }
     }

@@ -49,6 +49,7 @@ fn main() {
             std::process::exit(1);
         }
     }
+    babble_protocol::services::give_up_when(stop.clone());
     tracing_subscriber::fmt()
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .with_writer(std::io::stderr)
@@ -56,6 +57,8 @@ fn main() {
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
         )
         .init();
+    // Detached: it holds no IPC resources and ends with the process.
+    let _ = babble_protocol::repair::spawn_janitor();
     let args = cli::Args::parse();
     let r = args.settings().and_then(|s| {
         if args.check_config {
@@ -70,12 +73,18 @@ fn main() {
                     .map(daemon::LearnerFault::parse)
                     .transpose()?,
             };
-            run::run(s, stop, faults)
+            run::run(s, stop.clone(), faults)
         }
     });
     if let Err(e) = r {
         if let Some(s) = e.downcast_ref::<stop::Stopped>() {
             tracing::info!("{s}");
+            return;
+        }
+        // A signal during start-up interrupts what was under way (a wait
+        // in IPC set-up, an open): a requested stop, not a failure.
+        if stop.load(std::sync::atomic::Ordering::Relaxed) {
+            tracing::info!("stopped (signal) during start-up: {e:#}");
             return;
         }
         eprintln!("babbled: {e:#}");

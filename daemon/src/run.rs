@@ -109,6 +109,7 @@ pub fn run(args: Settings, stop: Arc<AtomicBool>, faults: Faults) -> Result<()> 
                         q: &[f64],
                         x: &[f64]|
      -> Result<(Daemon, std::thread::JoinHandle<Result<()>>)> {
+        stats.set_phase(Phase::LEARNER_SETUP);
         let (sess, store) = match saved {
             Some(s) => s,
             None => {
@@ -125,7 +126,9 @@ pub fn run(args: Settings, stop: Arc<AtomicBool>, faults: Faults) -> Result<()> 
             q,
             x,
         )));
+        stats.set_phase(Phase::QUERY_SETUP);
         let handle = start_queries(model.clone(), chans)?;
+        stats.set_phase(Phase::STATUS_SETUP);
         let d = Daemon::new(sess, store, wiring(model), q.to_vec(), x.to_vec())?;
         Ok((d, handle))
     };

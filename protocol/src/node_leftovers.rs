@@ -73,7 +73,7 @@ pub fn remove_node_leftovers(config: &Config, own: Option<u128>, alive: &[u128])
 
 /// Whether a process with `pid` exists in this pid namespace (a zombie
 /// counts: its parent has not reaped it yet).
-fn process_exists(pid: u32) -> bool {
+pub(crate) fn process_exists(pid: u32) -> bool {
     pid == 0 || Path::new("/proc").join(pid.to_string()).exists()
 }
 
@@ -148,15 +148,123 @@ pub fn not_dead<S: Service>(config: &Config) -> Vec<u128> {
     ids
 }
 
-/// Removes the leftovers (module doc) next to `node`; logs one line.
+/// Where POSIX shared memory lives on Linux.
+const SHM_DIR: &str = "/dev/shm";
+
+/// A listener port's event resources, both named after the listener id:
+/// its storage `/dev/shm/<prefix><hash>_<listener id>.event_mgmt` and its
+/// wake-up socket `<root>/<prefix><listener id>.event` (`<root>` is
+/// `/tmp/iceoryx2/`). iceoryx2 0.10 creates them before it registers the
+/// listener with its service, so a process killed in between leaves them
+/// behind, and no dead-node cleanup knows of them (seen in the fault test:
+/// babblectl killed mid-start, about 1 in 1,000). Only the listener's own
+/// process uses them as its own; notifiers open them by name and skip a
+/// listener whose resources are gone. So those whose creator's pid (in the
+/// listener id, as in a node id) no longer exists are removed, once older
+/// than [`NODE_GRACE`].
+///
+/// The same goes for a connection between two ports,
+/// `/dev/shm/<prefix><hash>_<sender port id>_<receiver port id>.connection`,
+/// once **both** ports' processes are gone: only those two ports use it
+/// (seen in the fault test: a connection from babbled's server to a
+/// babblectl killed while they connected outlived both).
+pub fn remove_dead_listener_storages(config: &Config) -> Vec<PathBuf> {
+    let g = &config.global;
+    let prefix = g.prefix.to_string();
+    let suffix = g.service.event_connection_suffix.to_string();
+    let exists = |pid| process_exists(pid);
+    let shm = Path::new(SHM_DIR);
+    let mut removed = dead_port_files_in(
+        shm,
+        &prefix,
+        &format!("{suffix}_mgmt"),
+        1,
+        NODE_GRACE,
+        &exists,
+    );
+    removed.extend(dead_port_files_in(
+        Path::new(&g.root_path().to_string()),
+        &prefix,
+        &suffix,
+        1,
+        NODE_GRACE,
+        &exists,
+    ));
+    removed.extend(dead_port_files_in(
+        shm,
+        &prefix,
+        &g.service.connection_suffix.to_string(),
+        2,
+        NODE_GRACE,
+        &exists,
+    ));
+    removed
+}
+
+/// The files `<dir>/<prefix>[<hash>_]<id>[_<id>…]<suffix>` that name
+/// exactly `ids` port ids (the last `_`-separated parts), all of processes
+/// that do not exist, at least `grace` old, removed.
+fn dead_port_files_in(
+    dir: &Path,
+    prefix: &str,
+    suffix: &str,
+    ids: usize,
+    grace: Duration,
+    exists: &dyn Fn(u32) -> bool,
+) -> Vec<PathBuf> {
+    let mut removed = Vec::new();
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return removed;
+    };
+    let now = SystemTime::now();
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(stem) = name
+            .strip_prefix(prefix)
+            .and_then(|r| r.strip_suffix(suffix))
+        else {
+            continue;
+        };
+        let parsed: Option<Vec<u128>> = stem
+            .rsplit('_')
+            .take(ids)
+            .map(|d| d.parse::<u128>().ok())
+            .collect();
+        let Some(port_ids) = parsed.filter(|p| p.len() == ids) else {
+            continue;
+        };
+        // symlink_metadata: a directory or a link is never one of them.
+        let Ok(meta) = e.path().symlink_metadata() else {
+            continue;
+        };
+        if meta.is_dir() || meta.file_type().is_symlink() {
+            continue;
+        }
+        let old = meta
+            .modified()
+            .ok()
+            .and_then(|t| now.duration_since(t).ok())
+            .is_some_and(|age| age >= grace);
+        let all_dead = port_ids.iter().all(|&id| !exists(pid_of(id)));
+        if old && all_dead && std::fs::remove_file(e.path()).is_ok() {
+            removed.push(e.path());
+        }
+    }
+    removed
+}
+
+/// Removes the leftovers (module doc, and [`remove_dead_listener_storages`])
+/// next to `node`; logs one line.
 pub fn remove_and_log<S: Service>(node: &Node<S>) -> usize {
     let config = node.config();
-    let removed = remove_node_leftovers(config, Some(node.id().value()), &not_dead::<S>(config));
+    let mut removed =
+        remove_node_leftovers(config, Some(node.id().value()), &not_dead::<S>(config));
+    removed.extend(remove_dead_listener_storages(config));
     if let Some(first) = removed.first() {
         tracing::warn!(
             files = removed.len(),
             first = %first.display(),
-            "removed the IPC node files that processes killed during their start-up left"
+            "removed IPC files that killed processes left (incomplete nodes, unregistered listener storages, connections of dead ports)"
         );
     }
     removed.len()
@@ -166,6 +274,48 @@ pub fn remove_and_log<S: Service>(node: &Node<S>) -> usize {
 mod tests {
     use super::*;
     use std::time::Duration;
+
+    /// Only an old listener file (storage or socket) whose listener id
+    /// names a pid that does not exist goes; a live pid's, a young one,
+    /// other objects and a directory of the same name stay.
+    #[test]
+    fn dead_listener_files_are_removed_and_nothing_else() {
+        let dir = std::env::temp_dir().join(format!("babble-evmgmt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (dead, live, dead_dir) = (4_000_001u32, 4_000_002u32, 4_000_003u32);
+        let f = |pid: u32, suffix: &str| dir.join(format!("{P}{}{suffix}", id(pid, 3)));
+        for p in [
+            f(dead, ".event_mgmt"),
+            f(live, ".event_mgmt"),
+            f(dead, ".data"),
+            f(dead, ".event"),
+        ] {
+            touch(&p);
+        }
+        std::fs::create_dir_all(f(dead_dir, ".event")).unwrap();
+        let exists = |pid: u32| pid == live;
+        // Too young: nothing.
+        assert!(
+            dead_port_files_in(&dir, P, ".event_mgmt", 1, Duration::from_secs(60), &exists)
+                .is_empty()
+        );
+        let removed = dead_port_files_in(&dir, P, ".event_mgmt", 1, Duration::ZERO, &exists);
+        assert_eq!(removed, vec![f(dead, ".event_mgmt")]);
+        assert!(f(live, ".event_mgmt").exists() && f(dead, ".data").exists());
+        assert!(f(dead, ".event").exists());
+        let removed = dead_port_files_in(&dir, P, ".event", 1, Duration::ZERO, &exists);
+        assert_eq!(removed, vec![f(dead, ".event")]);
+        assert!(f(dead_dir, ".event").is_dir());
+        // Connections: only one whose two ends are both dead.
+        let conn = |a: u32, b: u32| dir.join(format!("{P}h_{}_{}.connection", id(a, 1), id(b, 2)));
+        for p in [conn(dead, dead_dir), conn(dead, live), conn(live, dead)] {
+            touch(&p);
+        }
+        let removed = dead_port_files_in(&dir, P, ".connection", 2, Duration::ZERO, &exists);
+        assert_eq!(removed, vec![conn(dead, dead_dir)]);
+        assert!(conn(dead, live).exists() && conn(live, dead).exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     const P: &str = "iox2_";
     const D: &str = "iox2_node.details";

@@ -73,7 +73,16 @@ pub fn remove_unfinished_shared_memory(config: &Config, wait: bool) -> Unfinishe
         out.removed.extend(removed);
         out.young = youngest.len();
         match youngest.into_iter().min() {
-            Some(left) if wait => std::thread::sleep(left + Duration::from_millis(20)),
+            Some(left) if wait => {
+                // In slices, so that a stop is not held up (services::give_up_when).
+                let until = std::time::Instant::now() + left + Duration::from_millis(20);
+                while std::time::Instant::now() < until {
+                    if super::services::stop_requested() {
+                        return out;
+                    }
+                    std::thread::sleep(Duration::from_millis(10));
+                }
+            }
             _ => break,
         }
     }
@@ -102,6 +111,9 @@ fn remove_unfinished_in(
         if !meta.is_file() || (meta.len() != 0 && finalized) {
             continue;
         }
+        if names_only_live_processes(&e.file_name().to_string_lossy(), prefix) {
+            continue;
+        }
         let age = meta
             .modified()
             .ok()
@@ -114,6 +126,72 @@ fn remove_unfinished_in(
         }
     }
     (removed, young)
+}
+
+/// Whether the object `name` carries port or node ids (`<prefix><kind
+/// hash>_<id>[_<id>].<kind>`: a port's data segment, a listener's storage,
+/// a connection between a sender and a receiver port) and every one of
+/// them belongs to a process that exists. Such an object is left alone
+/// whatever its age: its creator, one of them, may be alive and slow (a
+/// reused pid errs toward keeping). An object with a dead port in its name
+/// is garbage even if the other end lives: a connection is of use only
+/// with both ends, and the dead end may be the creator that never finished
+/// it (seen: a babblectl killed while it created its request connection
+/// to babbled's server left it zero-size, which hangs every later open).
+/// Objects of a service as a whole (its dynamic config) carry no pid and
+/// are judged by age alone.
+fn names_only_live_processes(name: &str, prefix: &str) -> bool {
+    let stem = name
+        .strip_prefix(prefix)
+        .and_then(|r| r.split('.').next())
+        .unwrap_or("");
+    let pids: Vec<u32> = stem
+        .split('_')
+        .filter_map(|part| part.parse::<u128>().ok())
+        .map(super::node_leftovers::pid_of)
+        .filter(|&pid| pid != 0)
+        .collect();
+    !pids.is_empty()
+        && pids
+            .iter()
+            .all(|&pid| super::node_leftovers::process_exists(pid))
+}
+
+/// How often [`spawn_janitor`] looks.
+pub const JANITOR_EVERY: Duration = Duration::from_millis(250);
+
+/// Starts a thread that, for the rest of the process's life (its orderly
+/// stop included: dropping a node runs the dead-node clean-up too),
+/// removes unfinished shared-memory objects
+/// ([`remove_unfinished_shared_memory`], no waiting) every
+/// [`JANITOR_EVERY`]. iceoryx2 0.10 waits without end for a
+/// zero-size object that it opens (`MappingSizeIsZero` is retried past
+/// its timeout), and it opens other processes' objects inside ordinary
+/// calls: a publisher's `send`, a server's `receive`, a notifier's
+/// `notify` (each connects to new peers first) and every node's creation
+/// and drop (dead-node clean-up). A peer killed between creating such an
+/// object and sizing it would hang the calling thread for good; the
+/// removal makes iceoryx2's next retry see no object, so it creates a
+/// fresh one or gives up, within [`UNFINISHED_GRACE`] + [`JANITOR_EVERY`].
+/// The thread uses no IPC itself, so what it unblocks cannot block it.
+/// Long-running programs (babbled, babble-sim serve) start one.
+pub fn spawn_janitor() -> Option<std::thread::JoinHandle<()>> {
+    let spawned = std::thread::Builder::new()
+        .name("ipc-janitor".into())
+        .spawn(|| {
+            let config = Config::global_config();
+            loop {
+                log_unfinished(&remove_unfinished_shared_memory(config, false));
+                std::thread::sleep(JANITOR_EVERY);
+            }
+        });
+    match spawned {
+        Ok(h) => Some(h),
+        Err(e) => {
+            tracing::warn!("no IPC janitor thread ({e}); a peer killed while it created an IPC object can stall this process until its next start");
+            None
+        }
+    }
 }
 
 /// iceoryx2's dead-node cleanup, after [`remove_unfinished_shared_memory`]
@@ -292,16 +370,27 @@ mod tests {
         let other = write("other_c_3.dynamic", b"");
         let unfinalized = write("iox2_d_4.event_mgmt", b"data");
         std::fs::set_permissions(&unfinalized, std::fs::Permissions::from_mode(0o200)).unwrap();
+        // A listener storage of this (live) process, and a connection
+        // between two of its ports: kept whatever their age. A connection
+        // with one dead end (pid 4,000,001 does not exist) goes.
+        let own_id = (u128::from(std::process::id()) << 64) | 12345;
+        let dead_id = (4_000_001u128 << 64) | 12345;
+        let live = write(&format!("iox2_h_{own_id}.event_mgmt"), b"");
+        let live_conn = write(&format!("iox2_h_{own_id}_{own_id}.connection"), b"");
+        let half_dead_conn = write(&format!("iox2_h_{dead_id}_{own_id}.connection"), b"");
         let (removed, young) = remove_unfinished_in(&dir, "iox2_", Duration::from_secs(3600));
         assert!(removed.is_empty());
-        assert_eq!(young.len(), 2);
+        assert_eq!(young.len(), 3);
         assert!(young[0] > Duration::from_secs(3590) && young[0] <= Duration::from_secs(3600));
         assert!(empty.exists() && unfinalized.exists());
         let (mut removed, young) = remove_unfinished_in(&dir, "iox2_", Duration::ZERO);
         removed.sort();
-        assert_eq!(removed, vec![empty.clone(), unfinalized.clone()]);
+        let mut expected = vec![empty.clone(), unfinalized.clone(), half_dead_conn.clone()];
+        expected.sort();
+        assert_eq!(removed, expected);
         assert!(young.is_empty());
         assert!(!empty.exists() && !unfinalized.exists() && sized.exists() && other.exists());
+        assert!(live.exists() && live_conn.exists() && !half_dead_conn.exists());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

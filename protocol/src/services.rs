@@ -127,6 +127,9 @@ fn open_or_repair<S: Service, F, E: Debug + HalfCreated>(
         Err(e) => return Err(open_error(n, e)),
     };
     for _ in 0..REPAIRS {
+        if stop_requested() {
+            return Err(STOPPED.into());
+        }
         match repair::repair(node, n, pattern).map_err(|r| format!("{}; {r}", open_error(n, &last)))? {
             Repair::InUse { static_config, nodes } => {
                 return Err(format!(
@@ -218,6 +221,25 @@ pub fn event<S: Service>(
     })
 }
 
+static STOP: std::sync::OnceLock<std::sync::Arc<std::sync::atomic::AtomicBool>> =
+    std::sync::OnceLock::new();
+
+/// Makes this process's waits in [`node`] (for objects other processes are
+/// creating) and in service repair give up once `flag` is set: a program
+/// passes its SIGTERM/SIGINT flag, so that a stop is not held up by them.
+pub fn give_up_when(flag: std::sync::Arc<std::sync::atomic::AtomicBool>) {
+    let _ = STOP.set(flag);
+}
+
+/// The flag of [`give_up_when`] is set.
+pub fn stop_requested() -> bool {
+    STOP.get()
+        .is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed))
+}
+
+/// What [`node`] and the service openers return when they gave up for a stop.
+pub const STOPPED: &str = "stopped (signal) while setting up IPC";
+
 /// A node of babble: iceoryx2's own signal handling off (the programs handle
 /// SIGINT/SIGTERM themselves).
 pub fn node<S: Service>(name: &str) -> Result<Node<S>, String> {
@@ -227,6 +249,9 @@ pub fn node<S: Service>(name: &str) -> Result<Node<S>, String> {
         Config::global_config(),
         true,
     ));
+    if stop_requested() {
+        return Err(STOPPED.into());
+    }
     let node = NodeBuilder::new()
         .name(&n)
         .signal_handling_mode(SignalHandlingMode::Disabled)

@@ -270,6 +270,9 @@ fn main() -> Result<()> {
             for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
                 signal_hook::flag::register(sig, stop.clone())?;
             }
+            babble_protocol::services::give_up_when(stop.clone());
+            stop_deadline(stop.clone());
+            let _ = babble_protocol::repair::spawn_janitor();
             let opt = babble_sim::serve::ServeOptions {
                 prefix,
                 lockstep,
@@ -305,4 +308,34 @@ fn main() -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// From SIGTERM/SIGINT to the forced exit of `serve`. Its orderly stop takes
+/// milliseconds; a thread blocked inside iceoryx2 (a wait during start-up)
+/// cannot check the flag, and a sim stopped by its daemon's death
+/// (`PR_SET_PDEATHSIG`) must not outlive it.
+const STOP_DEADLINE: std::time::Duration = std::time::Duration::from_millis(800);
+
+/// Exit status of a stop forced by [`STOP_DEADLINE`] (as babbled's).
+const FORCED_EXIT: i32 = 3;
+
+fn stop_deadline(stop: std::sync::Arc<std::sync::atomic::AtomicBool>) {
+    let spawned = std::thread::Builder::new()
+        .name("stop-deadline".into())
+        .spawn(move || {
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                std::thread::sleep(std::time::Duration::from_millis(10));
+            }
+            std::thread::sleep(STOP_DEADLINE);
+            eprintln!(
+                "babble-sim: did not stop within {} ms of the signal; exiting now (status {FORCED_EXIT})",
+                STOP_DEADLINE.as_millis()
+            );
+            // SAFETY: _exit(2) ends the process without running destructors,
+            // which may block on what the stuck thread holds.
+            unsafe { libc::_exit(FORCED_EXIT) };
+        });
+    if let Err(e) = spawned {
+        tracing::warn!("no stop-deadline thread ({e}); a stuck stop is not forced");
+    }
 }

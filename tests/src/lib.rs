@@ -402,19 +402,19 @@ pub fn node_entries_of(pids: &[u32]) -> Vec<(u128, PathBuf)> {
         .collect()
 }
 
-/// iceoryx2 objects in /dev/shm named after an id that carries one of
-/// `pids` (`<prefix><hash>_<id>.<kind>`: a port's, for one).
+/// iceoryx2 objects in /dev/shm, and files directly in iceoryx2's root
+/// directory (`/tmp/iceoryx2`: listeners' sockets), named after an id that
+/// carries one of `pids` (`<prefix>[<hash>_]<id>.<kind>`: a port's, for
+/// one).
 pub fn shm_objects_of(pids: &[u32]) -> Vec<PathBuf> {
     use babble_protocol::node_leftovers::pid_of;
-    let prefix = iceoryx2::config::Config::global_config()
-        .global
-        .prefix
-        .to_string();
-    let Ok(entries) = std::fs::read_dir("/dev/shm") else {
-        return Vec::new();
-    };
-    entries
-        .flatten()
+    let g = &iceoryx2::config::Config::global_config().global;
+    let prefix = g.prefix.to_string();
+    let root = PathBuf::from(g.root_path().to_string());
+    [PathBuf::from("/dev/shm"), root]
+        .iter()
+        .filter_map(|d| std::fs::read_dir(d).ok())
+        .flat_map(|entries| entries.flatten())
         .filter(|e| {
             let name = e.file_name().to_string_lossy().into_owned();
             let Some(rest) = name.strip_prefix(&prefix) else {
@@ -422,7 +422,8 @@ pub fn shm_objects_of(pids: &[u32]) -> Vec<PathBuf> {
             };
             let stem = rest.split('.').next().unwrap_or("");
             let id = stem.rsplit('_').next().and_then(|d| d.parse::<u128>().ok());
-            id.is_some_and(|id| pids.contains(&pid_of(id)))
+            let file = e.file_type().is_ok_and(|t| !t.is_dir());
+            file && id.is_some_and(|id| pids.contains(&pid_of(id)))
         })
         .map(|e| e.path())
         .collect()
