@@ -55,6 +55,10 @@ struct Entry {
     /// The monitor exists and is finalized (readable: iceoryx2 creates it
     /// write-only and opens it up once it is complete).
     has_monitor: bool,
+    /// One of the monitor's files (`.node_monitor_context`, for one) is
+    /// still write-only: its creation never finished (a live node's are
+    /// all readable).
+    monitor_unfinished: bool,
     newest: Option<SystemTime>,
 }
 
@@ -100,17 +104,21 @@ fn remove_in(
         n.newest = n.newest.max(mtime);
         if path.is_dir() {
             n.has_details = path.join(details).exists();
-        } else if name.ends_with(".node_monitor") {
+        } else if name.contains(".node_monitor") {
             use std::os::unix::fs::PermissionsExt;
-            n.has_monitor = e
+            let readable = e
                 .metadata()
                 .is_ok_and(|m| m.permissions().mode() & 0o400 != 0);
+            if name.ends_with(".node_monitor") {
+                n.has_monitor = readable;
+            }
+            n.monitor_unfinished |= !readable;
         }
         n.paths.push(path);
     }
     let now = SystemTime::now();
     for (id, n) in nodes {
-        let complete = n.has_details && n.has_monitor;
+        let complete = n.has_details && n.has_monitor && !n.monitor_unfinished;
         let age = n
             .newest
             .and_then(|t| now.duration_since(t).ok())
@@ -330,7 +338,9 @@ mod tests {
 
     /// A node's entries: `kind` "complete", "no-details" (monitor, empty
     /// dir), "no-monitor" (details, no monitor), "unfinished" (details and
-    /// a monitor still write-only). The leftovers of 300 kills of babblectl
+    /// a monitor still write-only), "unfinished-context" (details, a
+    /// finalized monitor, its context still write-only: seen in the
+    /// 10-minute fault test). The leftovers of 300 kills of babblectl
     /// at random moments of its start-up were of these kinds (and partial
     /// sets of monitor files).
     fn node(dir: &Path, id: u128, kind: &str) {
@@ -348,7 +358,9 @@ mod tests {
             ] {
                 let f = dir.join(format!("{P}{id}{s}"));
                 touch(&f);
-                if kind == "unfinished" {
+                if kind == "unfinished"
+                    || (kind == "unfinished-context" && s == ".node_monitor_context")
+                {
                     let mode = std::fs::Permissions::from_mode(0o200);
                     std::fs::set_permissions(&f, mode).unwrap();
                 }
@@ -384,6 +396,7 @@ mod tests {
         node(&tmp, id(dead, 1), "no-details");
         node(&tmp, id(dead, 2), "no-monitor");
         node(&tmp, id(dead, 5), "unfinished");
+        node(&tmp, id(dead, 6), "unfinished-context");
         node(&tmp, id(dead, 3), "complete"); // iceoryx2's own cleanup's
         node(&tmp, id(live, 4), "no-details"); // its process still runs
         touch(&tmp.join("unrelated"));
@@ -391,13 +404,17 @@ mod tests {
         // Too young: nothing goes.
         assert!(remove_in(&tmp, P, D, Duration::from_secs(3600), &keep).is_empty());
         let removed = remove_in(&tmp, P, D, Duration::ZERO, &keep);
-        assert_eq!(removed.len(), (1 + 3) + 1 + (1 + 3), "{removed:?}");
+        assert_eq!(
+            removed.len(),
+            (1 + 3) + 1 + (1 + 3) + (1 + 3),
+            "{removed:?}"
+        );
         let left: Vec<String> = std::fs::read_dir(&tmp)
             .unwrap()
             .flatten()
             .map(|e| e.file_name().to_string_lossy().into_owned())
             .collect();
-        for gone in [id(dead, 1), id(dead, 2), id(dead, 5)] {
+        for gone in [id(dead, 1), id(dead, 2), id(dead, 5), id(dead, 6)] {
             assert!(left.iter().all(|n| id_of(n, P) != Some(gone)), "{left:?}");
         }
         for kept in [id(dead, 3), id(live, 4)] {
