@@ -20,6 +20,10 @@ start=$(date +%s)
 BABBLE_FAULT_SECS=$secs BABBLE_PYTHON_VENV=$(pwd)/$venv \
   cargo test -q --locked -p babble-tests --test faults -- --nocapture 2>&1 | tee "$tmp/test.txt"
 took=$(( $(date +%s) - start ))
+# One more node creation once every leftover is old enough for its remover
+# (10 s for a half-created service's static config): the next start.
+sleep 11
+./target/debug/babblectl --prefix "bench-faults-after-$$" status >/dev/null 2>&1 || true
 left=$( { find /dev/shm -maxdepth 1 -name 'iox2_*' ! -name 'iox2_*.global_mgmt'
           find /tmp/iceoryx2 -mindepth 1 \( -type d \( -name nodes -o -name services \) -empty \) -prune -o -print 2>/dev/null
         } | grep -v -e '^/tmp/iceoryx2/nodes$' -e '^/tmp/iceoryx2/services$' || true)

@@ -206,7 +206,114 @@ pub fn cleanup_dead_nodes<S: Service>(node: &Node<S>) -> Option<CleanupState> {
     }
     let state = node.try_cleanup_dead_nodes();
     super::node_leftovers::remove_and_log(node);
+    remove_unfinished_services_and_log(node);
     Some(state)
+}
+
+/// The service hashes that nodes which may be alive (alive, another
+/// user's, or half-written; the caller's own included) hold tags for.
+fn tagged_hashes<S: Service>(node: &Node<S>) -> Option<std::collections::HashSet<String>> {
+    let g = &node.config().global;
+    let nodes_dir = to_path(g.root_path()).join(to_path(&g.node.directory));
+    let (prefix, suffix) = (g.prefix.to_string(), g.node.service_tag_suffix.to_string());
+    let mut hashes = std::collections::HashSet::new();
+    let listed = Node::<S>::list(node.config(), |state| {
+        let id = match &state {
+            NodeState::Alive(v) => v.id().value(),
+            NodeState::Inaccessible(id) | NodeState::Undefined(id) => id.value(),
+            NodeState::Dead(_) => return CallbackProgression::Continue,
+        };
+        if let Ok(entries) = std::fs::read_dir(nodes_dir.join(id.to_string())) {
+            for e in entries.flatten() {
+                let n = e.file_name().to_string_lossy().into_owned();
+                if let Some(h) = n
+                    .strip_prefix(&prefix)
+                    .and_then(|r| r.strip_suffix(&suffix))
+                {
+                    hashes.insert(h.to_string());
+                }
+            }
+        }
+        CallbackProgression::Continue
+    });
+    listed.ok().map(|_| hashes)
+}
+
+/// Age from which [`remove_unfinished_services_and_log`] takes an
+/// unfinished static config: longer than [`UNFINISHED_GRACE`], since
+/// [`repair`] already handles the service being opened at once.
+pub const SERVICE_SWEEP_GRACE: Duration = Duration::from_secs(10);
+
+/// Removes the static configs that creators killed before they finalized
+/// them left (still writable, older than [`SERVICE_SWEEP_GRACE`]) of services
+/// that no node which may be alive holds a tag for, on every prefix:
+/// [`repair`] does this for the one service being opened, and a prefix
+/// that nobody opens again would otherwise keep them for good (seen after
+/// the fault test: 12 in `/tmp/iceoryx2/services`). The argument is
+/// [`repair`]'s: a creator tags a service before it writes the file.
+/// Logs one line.
+pub fn remove_unfinished_services_and_log<S: Service>(node: &Node<S>) -> usize {
+    let g = &node.config().global;
+    let Some(tagged) = tagged_hashes(node) else {
+        return 0;
+    };
+    let dir = to_path(g.root_path()).join(to_path(&g.service.directory));
+    let removed = unfinished_services_in(
+        &dir,
+        &g.prefix.to_string(),
+        &g.service.static_config_storage_suffix.to_string(),
+        SERVICE_SWEEP_GRACE,
+        &tagged,
+    );
+    if let Some(first) = removed.first() {
+        tracing::warn!(
+            files = removed.len(),
+            first = %first.display(),
+            "removed static configs of IPC services that killed processes left half-created"
+        );
+    }
+    removed.len()
+}
+
+fn unfinished_services_in(
+    dir: &Path,
+    prefix: &str,
+    suffix: &str,
+    grace: Duration,
+    tagged: &std::collections::HashSet<String>,
+) -> Vec<PathBuf> {
+    let mut removed = Vec::new();
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return removed;
+    };
+    let now = SystemTime::now();
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(hash) = name
+            .strip_prefix(prefix)
+            .and_then(|r| r.strip_suffix(suffix))
+        else {
+            continue;
+        };
+        let Ok(meta) = e.path().symlink_metadata() else {
+            continue;
+        };
+        let writable = meta.permissions().mode() & 0o200 != 0;
+        let old = meta
+            .modified()
+            .ok()
+            .and_then(|t| now.duration_since(t).ok())
+            .is_some_and(|age| age >= grace);
+        if meta.is_file()
+            && writable
+            && old
+            && !tagged.contains(hash)
+            && std::fs::remove_file(e.path()).is_ok()
+        {
+            removed.push(e.path());
+        }
+    }
+    removed
 }
 
 /// Logs what [`remove_unfinished_shared_memory`] removed.
@@ -459,6 +566,35 @@ mod tests {
         assert!(f.exists(), "a live node's service is not touched");
         std::fs::remove_file(&tag).unwrap();
         std::fs::remove_file(&f).unwrap();
+    }
+
+    /// Only a writable (unfinished), old static config of an untagged
+    /// service goes; a finalized one, a tagged one and a young one stay.
+    #[test]
+    fn unfinished_static_configs_of_untagged_services_are_removed() {
+        let dir = std::env::temp_dir().join(format!("babble-unit-services-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = |h: &str, mode: u32| {
+            let p = dir.join(format!("iox2_{h}.service"));
+            std::fs::write(&p, b"x").unwrap();
+            std::fs::set_permissions(&p, std::fs::Permissions::from_mode(mode)).unwrap();
+            p
+        };
+        let (orphan, finalized, tagged) = (f("aa", 0o600), f("bb", 0o400), f("cc", 0o600));
+        let tags: std::collections::HashSet<String> = ["cc".to_string()].into();
+        assert!(unfinished_services_in(
+            &dir,
+            "iox2_",
+            ".service",
+            Duration::from_secs(3600),
+            &tags
+        )
+        .is_empty());
+        let removed = unfinished_services_in(&dir, "iox2_", ".service", Duration::ZERO, &tags);
+        assert_eq!(removed, vec![orphan.clone()]);
+        assert!(!orphan.exists() && finalized.exists() && tagged.exists());
+        std::fs::set_permissions(&finalized, std::fs::Permissions::from_mode(0o600)).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

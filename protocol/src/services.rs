@@ -259,6 +259,7 @@ pub fn node<S: Service>(name: &str) -> Result<Node<S>, String> {
         .map_err(|e| format!("cannot create IPC node '{name}': {e:?} (iceoryx2 connects only processes of the same Unix user)"))?;
     // After the creation's own dead-node cleanup: what it cannot remove.
     super::node_leftovers::remove_and_log(&node);
+    repair::remove_unfinished_services_and_log(&node);
     Ok(node)
 }
 

@@ -1,6 +1,6 @@
 //! The IPC removers never remove anything live: a creator of services on
 //! one prefix runs next to a cleaner on another (tests/src/bin/ipc-race.rs)
-//! for `BABBLE_RACE_SECS` seconds (30 by default). The creator makes a
+//! for `BABBLE_RACE_SECS` seconds (40 by default). The creator makes a
 //! node, babble's three kinds of service and a port of each thousands of
 //! times and passes a message through each, fresh ones and a set kept from
 //! the start; the cleaner keeps SIGKILLing its own creators at random
@@ -25,7 +25,7 @@ fn a_cleaner_on_another_prefix_never_removes_a_live_creators_services() {
     let secs: u64 = std::env::var("BABBLE_RACE_SECS")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(30);
+        .unwrap_or(40);
     let exe = bin("babble-tests", "ipc-race");
     let (a, b) = (unique_prefix("race-live"), unique_prefix("race-clean"));
     let creator = Command::new(&exe)
