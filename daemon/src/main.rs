@@ -42,11 +42,16 @@ static ALLOC: alloc_count::Counting = alloc_count::Counting;
 
 fn main() {
     // First thing, so that a SIGTERM during start-up is a clean stop.
+    // `stop` also ends the daemon's threads on an orderly stop
+    // (--max-epochs); `signalled` is the signal alone (the stop deadline).
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let signalled = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        if let Err(e) = signal_hook::flag::register(sig, stop.clone()) {
-            eprintln!("babbled: cannot handle signal {sig}: {e}");
-            std::process::exit(1);
+        for flag in [&stop, &signalled] {
+            if let Err(e) = signal_hook::flag::register(sig, flag.clone()) {
+                eprintln!("babbled: cannot handle signal {sig}: {e}");
+                std::process::exit(1);
+            }
         }
     }
     babble_protocol::services::give_up_when(stop.clone());
@@ -73,7 +78,7 @@ fn main() {
                     .map(daemon::LearnerFault::parse)
                     .transpose()?,
             };
-            run::run(s, stop.clone(), faults)
+            run::run(s, stop.clone(), signalled.clone(), faults)
         }
     });
     if let Err(e) = r {
@@ -83,7 +88,7 @@ fn main() {
         }
         // A signal during start-up interrupts what was under way (a wait
         // in IPC set-up, an open): a requested stop, not a failure.
-        if stop.load(std::sync::atomic::Ordering::Relaxed) {
+        if signalled.load(std::sync::atomic::Ordering::Relaxed) {
             tracing::info!("stopped (signal) during start-up: {e:#}");
             return;
         }

@@ -41,11 +41,19 @@ impl Drop for Finished {
     }
 }
 
-/// `stop`: set by SIGTERM and SIGINT (registered by `main` first thing).
-pub fn run(args: Settings, stop: Arc<AtomicBool>, faults: Faults) -> Result<()> {
+/// `stop`: set by SIGTERM and SIGINT (registered by `main` first thing),
+/// and by the daemon itself to end its threads. `signalled`: set by the
+/// signals only; the stop deadline counts from it (an orderly stop, as
+/// after `--max-epochs`, takes the time it needs).
+pub fn run(
+    args: Settings,
+    stop: Arc<AtomicBool>,
+    signalled: Arc<AtomicBool>,
+    faults: Faults,
+) -> Result<()> {
     let stats = Arc::new(LoopStats::default());
     let finished = Finished(Arc::new(AtomicBool::new(false)));
-    crate::stop::deadline(stop.clone(), finished.0.clone(), stats.clone());
+    crate::stop::deadline(signalled, finished.0.clone(), stats.clone());
     let (stall_after, fault) = (faults.stall_after, faults.learner);
     let stopped = || stop.load(Ordering::Relaxed);
     let sc = Scenario::load(&args.scenario)?;

@@ -33,8 +33,9 @@ impl std::fmt::Display for Stopped {
 
 impl std::error::Error for Stopped {}
 
-/// Starts the deadline thread. `done` is set once the daemon has finished
-/// its orderly stop (or its error path).
+/// Starts the deadline thread. `stop` is set by SIGTERM/SIGINT only (not
+/// by an orderly stop such as `--max-epochs`); `done` is set once the
+/// daemon has finished its orderly stop (or its error path).
 pub fn deadline(stop: Arc<AtomicBool>, done: Arc<AtomicBool>, stats: Arc<LoopStats>) {
     let spawned = std::thread::Builder::new()
         .name("stop-deadline".into())
