@@ -165,7 +165,7 @@ const SHM_DIR: &str = "/dev/shm";
 /// `/tmp/iceoryx2/`). iceoryx2 0.10 creates them before it registers the
 /// listener with its service, so a process killed in between leaves them
 /// behind, and no dead-node cleanup knows of them (seen in the fault test:
-/// babblectl killed mid-start, about 1 in 1,000). Only the listener's own
+/// babblectl killed mid-start). Only the listener's own
 /// process uses them as its own; notifiers open them by name and skip a
 /// listener whose resources are gone. So those whose creator's pid (in the
 /// listener id, as in a node id) no longer exists are removed, once older
@@ -209,16 +209,15 @@ pub fn remove_dead_listener_storages(config: &Config) -> Vec<PathBuf> {
     removed
 }
 
-/// The files `<dir>/<prefix>[<hash>_]<id>[_<id>…]<suffix>` that name
-/// exactly `ids` port ids (the last `_`-separated parts), all of processes
-/// that do not exist, at least `grace` old, removed.
-fn dead_port_files_in(
+/// Removes the regular files (or sockets: never a directory or a link)
+/// `<dir>/<prefix><stem><suffix>` at least `grace` old for which
+/// `remove(stem, metadata)` says so; returns them.
+pub(crate) fn remove_old_files_in(
     dir: &Path,
     prefix: &str,
     suffix: &str,
-    ids: usize,
     grace: Duration,
-    exists: &dyn Fn(u32) -> bool,
+    remove: &dyn Fn(&str, &std::fs::Metadata) -> bool,
 ) -> Vec<PathBuf> {
     let mut removed = Vec::new();
     let Ok(entries) = std::fs::read_dir(dir) else {
@@ -233,15 +232,6 @@ fn dead_port_files_in(
         else {
             continue;
         };
-        let parsed: Option<Vec<u128>> = stem
-            .rsplit('_')
-            .take(ids)
-            .map(|d| d.parse::<u128>().ok())
-            .collect();
-        let Some(port_ids) = parsed.filter(|p| p.len() == ids) else {
-            continue;
-        };
-        // symlink_metadata: a directory or a link is never one of them.
         let Ok(meta) = e.path().symlink_metadata() else {
             continue;
         };
@@ -253,12 +243,32 @@ fn dead_port_files_in(
             .ok()
             .and_then(|t| now.duration_since(t).ok())
             .is_some_and(|age| age >= grace);
-        let all_dead = port_ids.iter().all(|&id| !exists(pid_of(id)));
-        if old && all_dead && std::fs::remove_file(e.path()).is_ok() {
+        if old && remove(stem, &meta) && std::fs::remove_file(e.path()).is_ok() {
             removed.push(e.path());
         }
     }
     removed
+}
+
+/// The files `<dir>/<prefix>[<hash>_]<id>[_<id>…]<suffix>` that name
+/// exactly `ids` port ids (the last `_`-separated parts), all of processes
+/// that do not exist, at least `grace` old, removed.
+fn dead_port_files_in(
+    dir: &Path,
+    prefix: &str,
+    suffix: &str,
+    ids: usize,
+    grace: Duration,
+    exists: &dyn Fn(u32) -> bool,
+) -> Vec<PathBuf> {
+    remove_old_files_in(dir, prefix, suffix, grace, &|stem, _| {
+        let parsed: Option<Vec<u128>> = stem
+            .rsplit('_')
+            .take(ids)
+            .map(|d| d.parse::<u128>().ok())
+            .collect();
+        parsed.is_some_and(|p| p.len() == ids && p.iter().all(|&id| !exists(pid_of(id))))
+    })
 }
 
 /// Removes the leftovers (module doc, and [`remove_dead_listener_storages`])

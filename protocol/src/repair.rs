@@ -282,38 +282,9 @@ fn unfinished_services_in(
     grace: Duration,
     tagged: &std::collections::HashSet<String>,
 ) -> Vec<PathBuf> {
-    let mut removed = Vec::new();
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return removed;
-    };
-    let now = SystemTime::now();
-    for e in entries.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        let Some(hash) = name
-            .strip_prefix(prefix)
-            .and_then(|r| r.strip_suffix(suffix))
-        else {
-            continue;
-        };
-        let Ok(meta) = e.path().symlink_metadata() else {
-            continue;
-        };
-        let writable = meta.permissions().mode() & 0o200 != 0;
-        let old = meta
-            .modified()
-            .ok()
-            .and_then(|t| now.duration_since(t).ok())
-            .is_some_and(|age| age >= grace);
-        if meta.is_file()
-            && writable
-            && old
-            && !tagged.contains(hash)
-            && std::fs::remove_file(e.path()).is_ok()
-        {
-            removed.push(e.path());
-        }
-    }
-    removed
+    super::node_leftovers::remove_old_files_in(dir, prefix, suffix, grace, &|hash, meta| {
+        meta.is_file() && meta.permissions().mode() & 0o200 != 0 && !tagged.contains(hash)
+    })
 }
 
 /// Logs what [`remove_unfinished_shared_memory`] removed.

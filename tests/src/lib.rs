@@ -473,3 +473,16 @@ pub fn remove_node_leftovers_of(pids: &[u32]) -> Vec<PathBuf> {
     }
     left
 }
+
+/// A small xorshift generator: reproducible random moments in tests.
+pub struct Rng(pub u64);
+
+impl Rng {
+    /// A number in `0..n` (0 for `n` = 0).
+    pub fn below(&mut self, n: u64) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0 % n.max(1)
+    }
+}

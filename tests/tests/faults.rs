@@ -21,7 +21,7 @@ use babble_protocol::run_mode;
 use babble_tests::client::Client;
 use babble_tests::{
     bin, children, daemon_with_sim, node_entries_of, shm_objects_of, unique_prefix, workspace,
-    Proc, TempDir,
+    Proc, Rng, TempDir,
 };
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -36,18 +36,6 @@ const ROBOT_DOWN: Duration = Duration::from_millis(500);
 
 /// A robot-up interval: (restarted at, killed at).
 type UpInterval = (Instant, Option<Instant>);
-
-/// A small xorshift, seeded per thread: reproducible moments.
-struct Rng(u64);
-
-impl Rng {
-    fn below(&mut self, n: u64) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0 % n.max(1)
-    }
-}
 
 fn kill(pid: u32, sig: i32) {
     // SAFETY: kill(2) on a process this test started.

@@ -16,6 +16,7 @@
 //!   `passes N kills K removed R`.
 
 use babble_protocol::{node_leftovers, repair, services};
+use babble_tests::Rng;
 use iceoryx2::prelude::*;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -151,17 +152,6 @@ fn create(prefix: &str, secs: f64) -> Result<u64, String> {
         n += 1;
     }
     Ok(n)
-}
-
-struct Rng(u64);
-
-impl Rng {
-    fn below(&mut self, n: u64) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0 % n.max(1)
-    }
 }
 
 fn clean(prefix: &str, secs: f64, seed: u64) -> Result<(u64, u64, usize), String> {
