@@ -55,7 +55,7 @@ pub fn print(json_out: bool, v: &Value, text: &str) {
 pub fn status_text(s: &Status) -> String {
     let j = status_json::to_json(s);
     format!(
-        "mode {}  epoch {}  samples {}  val RMSE {}  test RMSE {}\nprototypes {}  units {}  branch {}  robot {}\nloop {} Hz: period p50 {} µs, p99 {} µs, lateness p99 {} µs, overruns {}\nlast demo: {}\nstrategy: {}\nreason: {}",
+        "mode {}  epoch {}  samples {}  val RMSE {}  test RMSE {}\nprototypes {}  units {}  branch {} of {}  robot {}\nloop {} Hz: period p50 {} µs, p99 {} µs, lateness p99 {} µs, overruns {}\nlast demo: {}\nstrategy: {}\nreach: {}\nreason: {}",
         j["mode"].as_str().unwrap_or("?"),
         s.epoch,
         s.samples,
@@ -64,6 +64,7 @@ pub fn status_text(s: &Status) -> String {
         s.prototypes,
         s.units,
         s.branch,
+        s.branches,
         if s.robot_connected != 0 { "connected" } else { "NOT connected" },
         fmt1(s.rate_hz),
         fmt1(s.period_p50_us),
@@ -72,6 +73,11 @@ pub fn status_text(s: &Status) -> String {
         s.overruns,
         s.last_demo.as_string(),
         s.strategy_event.as_string(),
+        if s.reach.as_string().is_empty() {
+            "-".to_string()
+        } else {
+            s.reach.as_string()
+        },
         s.reason.as_string(),
     )
 }

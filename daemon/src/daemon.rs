@@ -187,6 +187,9 @@ impl Daemon {
             reason: Text::new(self.safety_fault.as_deref().unwrap_or(&self.reason)),
             last_demo: Text::new(&self.last_demo),
             strategy_event: Text::new(&self.strategy_event),
+            branches: self.sess.learner.branches() as u32,
+            unreached: self.sess.unreached,
+            reach: Text::new(&self.sess.reach),
         };
         s.q[..s.joints as usize].copy_from_slice(&self.q_now[..s.joints as usize]);
         s.x[..s.dim as usize].copy_from_slice(&self.x_now[..s.dim as usize]);
@@ -233,6 +236,12 @@ impl Daemon {
         while let Ok(msg) = self.from_queries.try_recv() {
             match msg {
                 ToLoop::Demo { id, goal } => {
+                    if let Err(e) = self.sess.fixed_goals() {
+                        let msg =
+                            demo_verdict(verdict::REJECTED, f64::NAN, 0.0, 0.0, &e.to_string());
+                        let _ = self.verdicts.send((id, msg));
+                        continue;
+                    }
                     // A demo may add a goal: keep G within its cap, counting
                     // the demonstrations already waiting for their try.
                     if self.sess.gb().goals().len() + self.sess.pending_demos()
@@ -415,12 +424,15 @@ impl Daemon {
             }
             Control::BranchInfo(i) => match &self.sess.learner {
                 Learner::Single(_) if i == 0 => control_answer(answer::OK, "home", &self.home),
+                Learner::Branching(b) if (i as usize) < b.branch_count() => {
+                    control_answer(answer::OK, &format!("branch-{i}"), b.home(i as usize).0)
+                }
                 Learner::Assoc(a) if (i as usize) < a.branches().len() => {
                     let b = &a.branches()[i as usize];
                     control_answer(answer::OK, &b.name, &b.q_home)
                 }
                 _ => {
-                    let n = self.sess.learner.assoc().map_or(1, |a| a.branches().len());
+                    let n = self.sess.learner.branches();
                     control_answer(
                         answer::REJECTED,
                         &format!("no branch {i}: there are {n}"),
@@ -428,11 +440,11 @@ impl Daemon {
                     )
                 }
             },
-            Control::AddGoal(x) => match self.sess.gb_mut().add_goal(x.as_slice()) {
+            Control::AddGoal(x) => match self.sess.add_goal(x.as_slice()) {
                 Ok(i) => control_answer(answer::OK, &format!("goal {i}"), &[i as f64]),
                 Err(e) => control_answer(answer::REJECTED, &e.to_string(), &[]),
             },
-            Control::RemoveGoal(i) => match self.sess.gb_mut().remove_goal(i as usize) {
+            Control::RemoveGoal(i) => match self.sess.remove_goal(i as usize) {
                 Ok(()) => control_answer(answer::OK, &format!("removed goal {i}"), &[]),
                 Err(e) => control_answer(answer::REJECTED, &e.to_string(), &[]),
             },

@@ -1,11 +1,13 @@
 //! The learner the daemon hosts: plain Goal Babbling (one home posture, one
 //! LLM), or associative Goal Babbling (thesis §5.2–5.3: solution branches,
 //! one LLM per home posture, all feeding one OARBF) when the scenario has an
-//! `[oarbf]` section. Both persist through the same checksummed envelope,
-//! told apart by its kind.
+//! `[oarbf]` section, or Goal Babbling that opens its own branches over a
+//! whole reachable region when it has `[discovery]`. All persist through
+//! the same checksummed envelope, told apart by its kind.
 
 use babble::associative::{AssociativeError, AssociativeGb};
 use babble::babbling::StepOutcome;
+use babble::branches::BranchingGb;
 use babble::persist::{self, Kind, PersistError};
 use babble::GoalBabbling;
 
@@ -15,6 +17,7 @@ use babble::GoalBabbling;
 pub enum Learner {
     Single(GoalBabbling),
     Assoc(AssociativeGb),
+    Branching(BranchingGb),
 }
 
 impl Learner {
@@ -23,6 +26,7 @@ impl Learner {
         match self {
             Learner::Single(gb) => gb,
             Learner::Assoc(a) => a.active_gb(),
+            Learner::Branching(b) => b.branch(b.active()),
         }
     }
 
@@ -30,20 +34,47 @@ impl Learner {
         match self {
             Learner::Single(gb) => gb,
             Learner::Assoc(a) => a.active_gb_mut(),
+            Learner::Branching(b) => b.active_gb_mut(),
         }
     }
 
     pub fn assoc(&self) -> Option<&AssociativeGb> {
         match self {
-            Learner::Single(_) => None,
             Learner::Assoc(a) => Some(a),
+            _ => None,
         }
     }
 
     pub fn assoc_mut(&mut self) -> Option<&mut AssociativeGb> {
         match self {
-            Learner::Single(_) => None,
             Learner::Assoc(a) => Some(a),
+            _ => None,
+        }
+    }
+
+    pub fn branching(&self) -> Option<&BranchingGb> {
+        match self {
+            Learner::Branching(b) => Some(b),
+            _ => None,
+        }
+    }
+
+    /// Noise-free IK estimate (rad, clamped): the branch [`BranchingGb`]
+    /// picks for `x`, else the exploring learner's.
+    pub fn estimate(&self, x: &[f64]) -> Result<Vec<f64>, babble::llm::LlmError> {
+        match self {
+            Learner::Branching(b) => b.estimate(x),
+            _ => self.gb().estimate(x),
+        }
+    }
+
+    /// The validation RMSE of an epoch (m) from the exploring learner's
+    /// validation errors; with branches it opened itself, the RMSE of every
+    /// goal's best error over the branches.
+    pub fn val_rmse(&self, val_errors: &[f64]) -> f64 {
+        match self {
+            Learner::Branching(b) => babble::stats::rmse(&b.best_errors()),
+            _ => babble::stats::rmse(val_errors),
         }
     }
 
@@ -51,6 +82,7 @@ impl Learner {
         match self {
             Learner::Single(gb) => gb.next_command(),
             Learner::Assoc(a) => a.next_command(),
+            Learner::Branching(b) => b.next_command(),
         }
     }
 
@@ -60,6 +92,7 @@ impl Learner {
         match self {
             Learner::Single(gb) => Ok(gb.observe(x)?),
             Learner::Assoc(a) => a.observe(x),
+            Learner::Branching(b) => Ok(b.observe(x)?),
         }
     }
 
@@ -67,6 +100,7 @@ impl Learner {
         match self {
             Learner::Single(gb) => Ok(gb.end_epoch(validation_errors)?),
             Learner::Assoc(a) => a.end_epoch(validation_errors),
+            Learner::Branching(b) => Ok(b.end_epoch(validation_errors)?),
         }
     }
 
@@ -75,6 +109,7 @@ impl Learner {
         match self {
             Learner::Single(gb) => gb.epoch(),
             Learner::Assoc(a) => a.epochs_total(),
+            Learner::Branching(b) => b.epoch(),
         }
     }
 
@@ -83,12 +118,26 @@ impl Learner {
         match self {
             Learner::Single(gb) => gb.samples(),
             Learner::Assoc(a) => a.samples_total(),
+            Learner::Branching(b) => b.samples(),
         }
     }
 
     /// Index of the exploring branch (0 for plain Goal Babbling).
     pub fn branch(&self) -> usize {
-        self.assoc().map_or(0, |a| a.active())
+        match self {
+            Learner::Single(_) => 0,
+            Learner::Assoc(a) => a.active(),
+            Learner::Branching(b) => b.active(),
+        }
+    }
+
+    /// Solution branches (1 for plain Goal Babbling).
+    pub fn branches(&self) -> usize {
+        match self {
+            Learner::Single(_) => 1,
+            Learner::Assoc(a) => a.branches().len(),
+            Learner::Branching(b) => b.branch_count(),
+        }
     }
 
     pub fn units(&self) -> usize {
@@ -99,13 +148,20 @@ impl Learner {
         match self {
             Learner::Single(gb) => persist::encode(Kind::GoalBabbling, gb),
             Learner::Assoc(a) => persist::encode(Kind::AssociativeGb, a),
+            Learner::Branching(b) => persist::encode(Kind::BranchingGb, b),
         }
     }
 
     /// Decodes either kind (the header says which).
     pub fn decode(bytes: &[u8]) -> Result<Learner, PersistError> {
-        if persist::kind_of(bytes) == Some(Kind::AssociativeGb as u32) {
+        let kind = persist::kind_of(bytes);
+        if kind == Some(Kind::AssociativeGb as u32) {
             Ok(Learner::Assoc(persist::decode(Kind::AssociativeGb, bytes)?))
+        } else if kind == Some(Kind::BranchingGb as u32) {
+            Ok(Learner::Branching(persist::decode(
+                Kind::BranchingGb,
+                bytes,
+            )?))
         } else {
             Ok(Learner::Single(persist::decode(Kind::GoalBabbling, bytes)?))
         }

@@ -11,6 +11,7 @@
 use crate::learner::Learner;
 use anyhow::{anyhow, Result};
 use arc_swap::ArcSwap;
+use babble::branches::BranchChooser;
 use babble::llm::{Llm, Scratch};
 use babble::oarbf::{Oarbf, Query, QueryParams};
 use babble_protocol::services::{self, ANSWER, CONTROL, DEMO, FK, IK, QUERY};
@@ -33,6 +34,9 @@ pub struct BranchModel {
     pub q_home: Vec<f64>,
     pub x_home: Vec<f64>,
     pub llm: Llm,
+    /// (samples, epoch) of the branch's learner when copied: a branch whose
+    /// pair is unchanged is shared with the next snapshot, not copied.
+    pub version: [u64; 2],
 }
 
 /// What queries are answered from; replaced wholesale by the loop.
@@ -41,6 +45,8 @@ pub struct Model {
     /// The exploring branch.
     pub active: usize,
     pub net: Option<Arc<Oarbf>>,
+    /// With branch discovery: which branch answers a target by default.
+    pub chooser: Option<Arc<BranchChooser>>,
     pub query: QueryParams,
     pub joint_limits: Vec<[f64; 2]>,
     /// The robot's latest measured posture (rad) and observed position
@@ -66,10 +72,38 @@ impl Model {
                 q_home: q.to_vec(),
                 x_home: x.to_vec(),
                 llm: llm.clone(),
+                version: [0, 0],
             })
         };
+        let mut chooser = None;
         let (branches, active, net) = match learner {
             Learner::Single(gb) => (vec![fresh(&[], &[], gb.llm())], 0, None),
+            // A branch is copied when it learned since `prev` (several may
+            // have explored between two snapshots, or returned to a snapshot).
+            Learner::Branching(b) => {
+                chooser = Some(Arc::new(b.chooser()));
+                let branches = (0..b.branch_count())
+                    .map(|k| {
+                        let gb = b.branch(k);
+                        let version = [gb.samples(), gb.epoch()];
+                        match prev.and_then(|p| p.branches.get(k)) {
+                            Some(m) if m.version == version && m.llm.len() == gb.llm().len() => {
+                                m.clone()
+                            }
+                            _ => {
+                                let (q, x) = b.home(k);
+                                Arc::new(BranchModel {
+                                    q_home: q.to_vec(),
+                                    x_home: x.to_vec(),
+                                    llm: gb.llm().clone(),
+                                    version,
+                                })
+                            }
+                        }
+                    })
+                    .collect();
+                (branches, b.active(), None)
+            }
             Learner::Assoc(a) => {
                 let keep = prev.filter(|p| p.branches.len() == a.branches().len());
                 let branches = a
@@ -88,6 +122,7 @@ impl Model {
             branches,
             active,
             net,
+            chooser,
             query,
             joint_limits: joint_limits.to_vec(),
             q_now: q_now.to_vec(),
@@ -273,7 +308,15 @@ fn ik(model: &Model, v: Valid, s: &mut Scratches) -> KinematicsAnswer {
     a.dim = x.len() as u32;
     match use_net {
         None => {
-            let b = branch.map_or(model.active, |b| b as usize);
+            let b = branch.map_or_else(
+                || {
+                    model
+                        .chooser
+                        .as_ref()
+                        .map_or(model.active, |c| c.branch_for(x))
+                },
+                |b| b as usize,
+            );
             if model.branches[b]
                 .llm
                 .predict_into(x, &mut s.q[..m], &mut s.llm)

@@ -24,6 +24,20 @@ pub fn recover_state(
         );
         return Ok(None);
     };
+    let kind = |l: &Learner| match l {
+        Learner::Single(_) => "a plain Goal-Babbling learner",
+        Learner::Assoc(_) => "an associative learner (OARBF, solution branches)",
+        Learner::Branching(_) => "a learner that opens its own branches ([discovery])",
+    };
+    if matches!(r.learner, Learner::Branching(_)) != sc.discovery.is_some() {
+        bail!(
+            "{} holds {}, but {} {} a [discovery] section; use the scenario it was learned with, or move the state directory aside to start afresh",
+            r.snapshot.display(),
+            kind(&r.learner),
+            s.scenario.display(),
+            if sc.discovery.is_some() { "has" } else { "has no" }
+        );
+    }
     match (&r.learner, &sc.oarbf) {
         (Learner::Single(_), Some(_)) => bail!(
             "{} holds a plain Goal-Babbling learner, but {} has an [oarbf] section (solution branches); use the scenario it was learned with, or move the state directory aside to start afresh",

@@ -63,11 +63,11 @@ pub fn replay(sess: &mut Session, records: &[Record], stop: &dyn Fn() -> bool) -
             // Logged before they were applied: one that was refused then
             // is refused again now, identically.
             Record::AddGoal { x } => {
-                let _ = sess.gb_mut().add_goal(x);
+                let _ = sess.add_goal(x);
                 r.goal_edits += 1;
             }
             Record::RemoveGoal { index } => {
-                let _ = sess.gb_mut().remove_goal(*index as usize);
+                let _ = sess.remove_goal(*index as usize);
                 r.goal_edits += 1;
             }
             Record::SetHome { name, q } => {

@@ -21,7 +21,7 @@ use babble::associative::AssociativeError;
 use babble::stats::distance as dist;
 use babble::stats::rmse;
 use babble::strategy::DemoVerdict;
-use babble::GoalBabbling;
+use babble::{BabbleError, GoalBabbling};
 use babble_protocol::mode;
 use std::collections::VecDeque;
 
@@ -105,6 +105,10 @@ pub struct Session {
     current_demo: Option<DemoTry>,
     command: Vec<f64>,
     command_mode: u32,
+    /// With branch discovery: goals not reached, and the reach report in
+    /// one line (empty otherwise).
+    pub unreached: u32,
+    pub reach: String,
 }
 
 impl Session {
@@ -126,6 +130,8 @@ impl Session {
             current_demo: None,
             command: vec![0.0; m],
             command_mode: mode::SAMPLE,
+            unreached: 0,
+            reach: String::new(),
         }
     }
 
@@ -148,6 +154,29 @@ impl Session {
             && self.demos.is_empty()
             && self.current_demo.is_none()
             && self.pending_home.is_none()
+    }
+
+    /// Adds a training goal (m). Refused with branch discovery: every
+    /// branch holds the same goal set.
+    pub fn add_goal(&mut self, x: &[f64]) -> Result<usize, BabbleError> {
+        self.fixed_goals()?;
+        self.gb_mut().add_goal(x)
+    }
+
+    /// Removes training goal `i`; refused with branch discovery.
+    pub fn remove_goal(&mut self, i: usize) -> Result<(), BabbleError> {
+        self.fixed_goals()?;
+        self.gb_mut().remove_goal(i)
+    }
+
+    /// Refuses goal-set changes (and demonstrations) with branch discovery.
+    pub fn fixed_goals(&self) -> Result<(), BabbleError> {
+        if self.learner.branching().is_some() {
+            return Err(BabbleError::Setup(
+                "the goal set is fixed with branch discovery ([discovery]): edit the scenario's goals and start with a fresh state directory".into(),
+            ));
+        }
+        Ok(())
     }
 
     /// The exploring learner (the active branch's).
@@ -177,6 +206,11 @@ impl Session {
     /// happen, for the operator.
     pub fn request_home(&mut self, name: &str, q: &[f64]) -> Result<String, HomeRefused> {
         let epoch = self.learner.epoch() + 1;
+        if self.learner.branching().is_some() {
+            return Err(HomeRefused::Unavailable(
+                "this learner opens its branches itself ([discovery]); home postures are not set by hand".into(),
+            ));
+        }
         let Some(a) = self.learner.assoc() else {
             return Err(HomeRefused::Unavailable(
                 "one solution branch only: several need a scenario with [oarbf] (and a fresh state directory)".into(),
@@ -297,7 +331,7 @@ impl Session {
             }
             Phase::Test(i) => {
                 self.command = self
-                    .gb()
+                    .learner
                     .estimate(&self.test[i])
                     .expect("goals are validated");
                 self.command_mode = mode::EXPLOIT;
@@ -374,7 +408,15 @@ impl Session {
 
     fn finish_epoch(&mut self) -> Result<Option<Event>, AssociativeError> {
         self.learner.end_epoch(&self.val_errors)?;
-        self.val_rmse_m = rmse(&self.val_errors);
+        self.val_rmse_m = self.learner.val_rmse(&self.val_errors);
+        if let Learner::Branching(b) = &mut self.learner {
+            for ev in b.take_events() {
+                self.branch_events.push(ev.to_string());
+            }
+            let report = b.reach_report();
+            self.unreached = report.iter().filter(|r| !r.reached).count() as u32;
+            self.reach = babble::branches::reach_summary(&report, b.branch_params().reach_m);
+        }
         self.test_rmse_m = if self.test_errors.is_empty() {
             f64::NAN
         } else {

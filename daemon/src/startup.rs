@@ -4,6 +4,7 @@ use crate::learner::Learner;
 use crate::session::ScheduledBranch;
 use anyhow::Result;
 use babble::associative::AssociativeGb;
+use babble::branches::BranchingGb;
 use babble::GoalBabbling;
 use babble_robots::scenario::Scenario;
 
@@ -61,6 +62,22 @@ pub fn new_learner(sc: &Scenario, x_home: &[f64]) -> Result<Learner> {
             a.net().beta_q()
         );
         return Ok(Learner::Assoc(a));
+    }
+    if let Some(d) = &sc.discovery {
+        let b = BranchingGb::new(
+            sc.learning.clone(),
+            d.clone(),
+            sc.robot.limits().to_vec(),
+            &sc.home,
+            x_home,
+            sc.train.clone(),
+            seed,
+        )?;
+        tracing::info!(
+            "branch discovery: up to {} branches, opened by the learner itself ([discovery])",
+            d.max_branches
+        );
+        return Ok(Learner::Branching(b));
     }
     let (gb, added) = GoalBabbling::new(
         sc.learning.clone(),

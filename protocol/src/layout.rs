@@ -85,7 +85,8 @@ pub fn messages() -> Value {
             branch: "u32", robot_connected: "u32", joints: "u32", dim: "u32",
             q: q, x: x, rate_hz: "f64", period_p50_us: "f64", period_p99_us: "f64",
             lateness_p99_us: "f64", overruns: "u64", ticks: "u64", reason: "Text",
-            last_demo: "Text", strategy_event: "Text",
+            last_demo: "Text", strategy_event: "Text", branches: "u32", unreached: "u32",
+            reach: "Text",
         }),
     })
 }

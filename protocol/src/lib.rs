@@ -22,8 +22,9 @@ pub use validate::{ProtocolError, Valid};
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Bumped on any incompatible change of a message layout or meaning.
-/// Version 2 added `Status::strategy_event`.
-pub const PROTOCOL_VERSION: u32 = 2;
+/// Version 2 added `Status::strategy_event`; version 3 `branches`,
+/// `unreached` and `reach`.
+pub const PROTOCOL_VERSION: u32 = 3;
 /// Joint capacity of every message.
 pub const MAX_JOINTS: usize = 16;
 /// Task-space capacity of every message.

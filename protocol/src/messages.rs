@@ -311,4 +311,12 @@ pub struct Status {
     pub last_demo: Text,
     /// The latest transition of the exploration strategy, with its reason.
     pub strategy_event: Text,
+    /// Solution branches (1 for plain Goal Babbling).
+    pub branches: u32,
+    /// With branch discovery: goals whose best error is above the reach
+    /// threshold (0 otherwise).
+    pub unreached: u32,
+    /// With branch discovery: the reach report in one line (the worst
+    /// unreached goals with their best errors); empty otherwise.
+    pub reach: Text,
 }

@@ -28,6 +28,9 @@ pub fn to_json(s: &Status) -> Value {
         "reason": s.reason.as_string(),
         "last_demo": s.last_demo.as_string(),
         "strategy_event": s.strategy_event.as_string(),
+        "branches": s.branches,
+        "unreached": s.unreached,
+        "reach": s.reach.as_string(),
         "loop": {
             "rate_hz": num(s.rate_hz),
             "period_p50_us": num(s.period_p50_us),

@@ -53,6 +53,9 @@ class Status:
     reason: str
     last_demo: str
     strategy_event: str
+    branches: int
+    unreached: int
+    reach: str
     loop: Loop
 
     @staticmethod
@@ -72,6 +75,9 @@ class Status:
             reason=str(st.reason),
             last_demo=str(st.last_demo),
             strategy_event=str(st.strategy_event),
+            branches=st.branches,
+            unreached=st.unreached,
+            reach=str(st.reach),
             loop=Loop(
                 _num(st.rate_hz),
                 _num(st.period_p50_us),

@@ -11,7 +11,7 @@ import ctypes
 
 import numpy as np
 
-PROTOCOL_VERSION = 2
+PROTOCOL_VERSION = 3
 MAX_JOINTS = 16
 MAX_DIM = 3
 TEXT_LEN = 120
@@ -278,6 +278,9 @@ class Status(_Message):
         ("reason", Text),
         ("last_demo", Text),
         ("strategy_event", Text),
+        ("branches", u32),
+        ("unreached", u32),
+        ("reach", Text),
     ]
 
 

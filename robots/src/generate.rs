@@ -514,5 +514,26 @@ fn write_toml(
     );
     let _ = writeln!(s, "w_eff_max = {:.6}       # R (m/rad)", reach);
     s.push_str("sigma = 0.05                 # rad\neta = 0.3\nkappa = 1.0\nlambda = 0.5\nwindow = 4\nsamples_per_epoch = 100\nreplay = true\nsignal = \"interest\"\n");
+    if req.region.is_none() {
+        // The whole reachable region: one home posture's branch does not
+        // cover it; the learner opens its own (babble::branches). Its
+        // samples are shared by up to max_branches learners, so each
+        // epoch's samples are replayed 5 times (OEMR, §3.5).
+        s.push_str(
+            "replay_passes = 5            # whole region: the samples are shared by the branches\n",
+        );
+        let b = babble::branches::BranchParams::for_radius(0.1 * reach);
+        s.push_str("\n[discovery]                  # branches the learner opens itself; the rule of BranchParams::for_radius(r)\n");
+        let _ = writeln!(
+            s,
+            "reach_m = {:.6}           # 0.1 r (m): a goal counts as reached below this",
+            b.reach_m
+        );
+        let _ = writeln!(s, "max_branches = {}", b.max_branches);
+        let _ = writeln!(s, "patience_epochs = {}", b.patience_epochs);
+        let _ = writeln!(s, "blowup_factor = {}", b.blowup_factor);
+        let _ = writeln!(s, "memory_cell_m = {:.6}     # r / 2 (m)", b.memory_cell_m);
+        let _ = writeln!(s, "memory_cells = {}", b.memory_cells);
+    }
     s
 }

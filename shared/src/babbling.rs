@@ -24,7 +24,7 @@ use crate::noise::ExplorationNoise;
 use crate::params::{LearningParams, TrialError};
 use crate::path;
 use crate::rng::Rng;
-use crate::selection::{GoalSelection, Selector};
+use crate::selection::Selector;
 use crate::stats::distance as dist;
 use crate::strategy::{DemoAction, DemoVerdict, Strategy, StrategyEvent};
 use crate::weights::gb_weight;
@@ -107,6 +107,11 @@ pub struct GoalBabbling {
     /// Record every training step (live and replayed) for a second learner
     /// (the OARBF, §5.2); drained by [`GoalBabbling::drain_sample_log`].
     log_samples: bool,
+    /// Goals the selector may pick (`None`: all). Set by a branching
+    /// learner ([`crate::branches`]) to the goals a branch owns; x_home is
+    /// always allowed.
+    #[serde(default)]
+    goal_mask: Option<Vec<bool>>,
     /// Flat records of n + m + 2 values: x, q, w, inserted (1.0 or 0.0).
     #[serde(skip)]
     sample_log: Vec<f64>,
@@ -136,6 +141,7 @@ impl PartialEq for GoalBabbling {
             && self.command == o.command
             && self.evaluate_goal == o.evaluate_goal
             && self.pending_evaluation == o.pending_evaluation
+            && self.goal_mask == o.goal_mask
     }
 }
 
@@ -228,6 +234,7 @@ impl GoalBabbling {
                 replay: Vec::with_capacity(params.samples_per_epoch),
                 strategy,
                 log_samples: false,
+                goal_mask: None,
                 sample_log: Vec::new(),
                 samples: 0,
                 samples_in_epoch: 0,
@@ -277,9 +284,44 @@ impl GoalBabbling {
             return Ok(i);
         }
         self.goals.push(x.to_vec());
+        if let Some(m) = self.goal_mask.as_mut() {
+            m.push(true);
+        }
         self.errors.add_goal();
         self.strategy.add_goal(true, false, f64::NAN);
         Ok(self.goals.len() - 1)
+    }
+
+    /// Restricts goal selection to the goals with a true entry (one per
+    /// goal; x_home is allowed whatever its entry says), or lifts the
+    /// restriction with `None`.
+    pub fn set_goal_mask(&mut self, mask: Option<Vec<bool>>) -> Result<(), BabbleError> {
+        if let Some(m) = &mask {
+            if m.len() != self.goals.len() {
+                return Err(BabbleError::Setup(format!(
+                    "goal mask of {} entries for {} goals",
+                    m.len(),
+                    self.goals.len()
+                )));
+            }
+        }
+        self.goal_mask = mask.map(|mut m| {
+            m[self.home_goal] = true;
+            m
+        });
+        Ok(())
+    }
+
+    /// The goal mask (see [`set_goal_mask`](Self::set_goal_mask)).
+    pub fn goal_mask(&self) -> Option<&[bool]> {
+        self.goal_mask.as_deref()
+    }
+
+    /// Restarts the learner's random stream (goal choice and exploratory
+    /// noise) from `seed`, e.g. after returning to a snapshot, so that the
+    /// run does not repeat the path that went wrong.
+    pub fn reseed(&mut self, seed: u64) {
+        self.rng = Rng::seed(seed);
     }
 
     /// Turns the training-step log on or off (see `drain_sample_log`).
@@ -392,6 +434,9 @@ impl GoalBabbling {
             )));
         }
         self.goals.remove(i);
+        if let Some(m) = self.goal_mask.as_mut() {
+            m.remove(i);
+        }
         self.errors.remove_goal(i);
         self.strategy.remove_goal(i, &self.goals);
         let fix = |g: &mut usize| {
@@ -449,9 +494,12 @@ impl GoalBabbling {
             let next = match self.strategy.pmf_mut() {
                 // Extrinsic phase: Eq. 4.10–4.12.
                 Some(pmf) => pmf.select(self.current_goal, &mut self.rng).1,
-                None => self
-                    .selector
-                    .select(&self.errors, self.current_goal, &mut self.rng),
+                None => self.selector.select_among(
+                    &self.errors,
+                    self.current_goal,
+                    self.goal_mask.as_deref(),
+                    &mut self.rng,
+                ),
             };
             let from = self
                 .current_goal

@@ -9,6 +9,8 @@
 //! - [`Selector`] and [`Signal`]: which goal to practise (§3.2–3.3);
 //! - [`strategy::Strategy`]: the intrinsic / extrinsic state machine of
 //!   chapter 4, with [`novelty`] and [`extrinsic`];
+//! - [`branches::BranchingGb`]: Goal Babbling over a whole reachable
+//!   region with solution branches it opens itself;
 //! - [`associative::AssociativeGb`]: solution branches feeding one
 //!   [`oarbf::Oarbf`] (chapter 5);
 //! - [`LearningParams`]: every parameter, with its thesis symbol;
@@ -22,6 +24,7 @@
 pub mod arbf;
 pub mod associative;
 pub mod babbling;
+pub mod branches;
 pub mod extrinsic;
 pub mod frame;
 pub mod grid;
@@ -33,6 +36,7 @@ pub mod oarbf;
 pub mod params;
 pub mod path;
 pub mod persist;
+pub mod posture_memory;
 pub mod rng;
 pub mod seeds;
 pub mod selection;

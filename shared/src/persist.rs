@@ -23,6 +23,8 @@ pub enum Kind {
     GoalBabbling = 1,
     /// Associative Goal Babbling: solution branches and their OARBF.
     AssociativeGb = 2,
+    /// Goal Babbling with branches it opens itself (`[discovery]`).
+    BranchingGb = 3,
 }
 
 /// The kind recorded in a state file's header, if it has a whole one.

@@ -147,9 +147,28 @@ impl Selector {
 
 impl GoalSelection for Selector {
     fn select(&mut self, errors: &GoalErrors, current: Option<usize>, rng: &mut Rng) -> usize {
+        self.select_among(errors, current, None, rng)
+    }
+}
+
+impl Selector {
+    /// [`GoalSelection::select`] restricted to the goals whose `mask` entry
+    /// is true (a branch's own goals, see [`crate::branches`]); `None`
+    /// allows every goal and draws exactly as `select`. The mask must allow
+    /// at least one goal.
+    pub fn select_among(
+        &mut self,
+        errors: &GoalErrors,
+        current: Option<usize>,
+        mask: Option<&[bool]>,
+        rng: &mut Rng,
+    ) -> usize {
         let g = errors.len();
         assert!(g > 0, "no goals to select from");
-        let allowed = |i: usize| g == 1 || Some(i) != current;
+        let open = |i: usize| mask.is_none_or(|m| m[i]);
+        let n_open = mask.map_or(g, |m| m.iter().filter(|&&b| b).count());
+        assert!(n_open > 0, "the mask allows no goal");
+        let allowed = |i: usize| open(i) && (n_open == 1 || Some(i) != current);
         if self.signal != Signal::Random {
             // Until every window is full FF is undefined: pick at random among
             // goals whose window is not yet full (as pygb does).
@@ -161,17 +180,29 @@ impl GoalSelection for Selector {
             }
         }
         match self.signal {
-            Signal::Random => {
+            Signal::Random if mask.is_none() => {
                 let k = rng.below(if g > 1 && current.is_some() { g - 1 } else { g });
                 match current {
                     Some(c) if g > 1 && k >= c => k + 1,
                     _ => k,
                 }
             }
+            Signal::Random => {
+                self.cand.clear();
+                self.cand.extend((0..g).filter(|&i| allowed(i)));
+                self.cand[rng.below(self.cand.len())]
+            }
             Signal::Probabilistic => {
                 self.scores(errors);
-                if let Some(c) = current.filter(|_| g > 1) {
-                    self.score[c] = 0.0;
+                for i in 0..g {
+                    if !allowed(i) {
+                        self.score[i] = 0.0;
+                    }
+                }
+                if mask.is_some() && self.score.iter().all(|&p| p <= 0.0) {
+                    self.cand.clear();
+                    self.cand.extend((0..g).filter(|&i| allowed(i)));
+                    return self.cand[rng.below(self.cand.len())];
                 }
                 rng.weighted(&self.score)
             }
@@ -202,6 +233,43 @@ mod tests {
             }
         }
         e
+    }
+
+    /// A mask keeps every signal to the allowed goals (also before the
+    /// windows are full), and `None` draws exactly as `select`.
+    #[test]
+    fn mask_restricts_every_signal_and_none_is_select() {
+        let e = full(&[
+            [1.0, 1.0, 1.0, 1.0],
+            [1.0, 1.0, 1.0, 9.0],
+            [1.0, 1.0, 1.0, 3.0],
+            [1.0, 1.0, 1.0, 2.0],
+        ]);
+        let mut part = GoalErrors::new(4, 4);
+        part.record(1, 1.0);
+        let mask = [true, false, true, true];
+        for sig in Signal::ALL {
+            let mut s = Selector::new(sig, 0.5, 4.0);
+            let (mut r1, mut r2) = (Rng::seed(3), Rng::seed(3));
+            for k in 0..200 {
+                let cur = Some(k % 4);
+                for errs in [&e, &part] {
+                    let g = s.select_among(errs, cur, Some(&mask), &mut r1);
+                    assert!(mask[g] && Some(g) != cur, "{sig:?} picked {g}");
+                }
+                let mut t = Selector::new(sig, 0.5, 4.0);
+                let mut r3 = r2.clone();
+                assert_eq!(
+                    s.select_among(&e, cur, None, &mut r2),
+                    t.select(&e, cur, &mut r3),
+                    "{sig:?}"
+                );
+                r2 = r3;
+            }
+            // A single allowed goal is returned even when it is the current one.
+            let one = [false, false, true, false];
+            assert_eq!(s.select_among(&e, Some(2), Some(&one), &mut r1), 2);
+        }
     }
 
     #[test]

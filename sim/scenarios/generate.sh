@@ -2,7 +2,8 @@
 # Regenerates the scenarios made by `babble-sim scenario` (the thesis layouts
 # keep their gen_*.py generators). Each arm gets two: a task region in front
 # of it (a box a user would give, 0.1 m grid) and its whole reachable
-# workspace (default spacing).
+# workspace (default spacing, with [discovery]: the learner opens its own
+# branches there).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 cargo build -q --release -p babble-sim
@@ -21,3 +22,7 @@ g --urdf $d/gen3/gen3.urdf --base base_link --tip tool_frame --out sim/scenarios
 # links, every joint within ±60°, its whole reachable region.
 g --planar 0.1,0.1,0.1,0.1,0.1,0.1,0.1,0.1,0.1,0.1 --limits -1.0471975511965976,1.0471975511965976 \
   --out sim/scenarios/planar10-60deg-whole.toml
+# explauto's SimpleArm "mid_dimensional" arm: 7 links shrinking by 1.5,
+# 1 m in all, every joint within ±60°, its whole reachable region.
+g --planar 0.354055,0.236037,0.157358,0.104905,0.069937,0.046625,0.031083 --limits -1.0471975511965976,1.0471975511965976 \
+  --out sim/scenarios/planar7-60deg-whole.toml

@@ -2,6 +2,7 @@
 //! interest-driven Goal Babbling against the scenario's robot model, one
 //! deterministic seed per (signal, run), all cores.
 
+use babble::branches::{BranchEvent, BranchingGb};
 use babble::rng::Rng;
 use babble::stats::distance as dist;
 use babble::stats::{self, TTest};
@@ -25,6 +26,14 @@ pub struct RunResult {
     pub selections: Vec<u64>,
     /// Final true error per training goal (metres).
     pub goal_errors: Vec<f64>,
+    /// Branch discovery (`[discovery]`): branches opened in the end (1
+    /// without discovery), and what it did.
+    pub branches: usize,
+    pub damped: usize,
+    pub rollbacks: usize,
+    /// Goals whose best error stayed above the reach threshold: (goal
+    /// index, best error in metres).
+    pub unreached: Vec<(usize, f64)>,
 }
 
 pub(crate) fn errors_on(
@@ -61,7 +70,134 @@ pub fn run_one(
     epochs: usize,
     tick: &(dyn Fn(f64) + Sync),
 ) -> RunResult {
-    learn_one(sc, signal, run, epochs, tick).0
+    if sc.discovery.is_some() {
+        learn_branching(sc, signal, run, epochs, tick).0
+    } else {
+        learn_one(sc, signal, run, epochs, tick).0
+    }
+}
+
+/// [`run_one`] for a scenario with `[discovery]`: the learner opens its own
+/// branches; validation and test use the branch that IK answers from.
+pub fn learn_branching(
+    sc: &Scenario,
+    signal: Signal,
+    run: usize,
+    epochs: usize,
+    tick: &(dyn Fn(f64) + Sync),
+) -> (RunResult, BranchingGb) {
+    let seed = babble::seeds::run(sc.seed, signal, run);
+    let mut params = sc.learning.clone();
+    params.signal = signal;
+    let mut bg = BranchingGb::new(
+        params,
+        sc.discovery.clone().expect("a [discovery] scenario"),
+        sc.robot.limits().to_vec(),
+        &sc.home,
+        &sc.x_home,
+        sc.train.clone(),
+        seed,
+    )
+    .expect("scenario was validated");
+    let mut obs_rng = babble::seeds::observation(seed);
+    let noisy = sc.noise_m > 0.0;
+    let n = sc.robot.dim();
+    let mut x = vec![0.0; n];
+    let mut q = vec![0.0; sc.home.len()];
+    let mut scratch = babble::llm::Scratch::default();
+    let mut curve_val = Vec::with_capacity(epochs);
+    let mut curve_test = Vec::with_capacity(epochs);
+    let mut selections = vec![0u64; bg.goals().len()];
+    let (mut damped, mut rollbacks) = (0, 0);
+    let err_of = |bg: &BranchingGb, g: &[f64], x: &mut [f64], q: &mut [f64], s: &mut _| {
+        bg.estimate_into(g, q, s).expect("goals are validated");
+        sc.robot.fk(q, x);
+        dist(x, g)
+    };
+    for _ in 0..epochs {
+        loop {
+            let c = bg.next_command();
+            sc.robot.fk(c, &mut x);
+            if noisy {
+                for v in x.iter_mut() {
+                    *v += sc.noise_m * obs_rng.normal();
+                }
+            }
+            let out = bg.observe(&x).expect("observations are finite");
+            if let Some((g, _)) = out.goal_error {
+                if g < selections.len() {
+                    selections[g] += 1;
+                }
+            }
+            if out.epoch_done {
+                break;
+            }
+        }
+        // The active branch is validated on its goals (observed errors).
+        let val_obs: Vec<f64> = bg
+            .validation_goals()
+            .iter()
+            .map(|g| {
+                bg.active_estimate_into(g, &mut q, &mut scratch)
+                    .expect("goals are validated");
+                sc.robot.fk(&q, &mut x);
+                if noisy {
+                    for v in x.iter_mut() {
+                        *v += sc.noise_m * obs_rng.normal();
+                    }
+                }
+                dist(&x, g)
+            })
+            .collect();
+        bg.end_epoch(&val_obs).expect("one error per goal");
+        for e in bg.take_events() {
+            match e {
+                BranchEvent::Damped { .. } => damped += 1,
+                BranchEvent::RolledBack { .. } => rollbacks += 1,
+                BranchEvent::Opened { .. } => {}
+            }
+        }
+        let val: Vec<f64> = sc
+            .train
+            .iter()
+            .map(|g| err_of(&bg, g, &mut x, &mut q, &mut scratch))
+            .collect();
+        let test: Vec<f64> = sc
+            .test
+            .iter()
+            .map(|g| err_of(&bg, g, &mut x, &mut q, &mut scratch))
+            .collect();
+        curve_val.push(stats::rmse(&val));
+        curve_test.push(stats::rmse(&test));
+        tick(*curve_val.last().unwrap());
+    }
+    let goal_errors: Vec<f64> = sc
+        .train
+        .iter()
+        .map(|g| err_of(&bg, g, &mut x, &mut q, &mut scratch))
+        .collect();
+    let unreached = bg
+        .reach_report()
+        .into_iter()
+        .filter(|r| !r.reached)
+        .map(|r| (r.goal, r.best_error_m))
+        .collect();
+    let r = RunResult {
+        val_rmse: curve_val.last().copied().unwrap_or(f64::NAN),
+        test_rmse: curve_test.last().copied().unwrap_or(f64::NAN),
+        curve_val,
+        curve_test,
+        prototypes: (0..bg.branch_count())
+            .map(|b| bg.branch(b).llm().len())
+            .sum(),
+        selections,
+        goal_errors,
+        branches: bg.branch_count(),
+        damped,
+        rollbacks,
+        unreached,
+    };
+    (r, bg)
 }
 
 /// [`run_one`], also returning the learner (for benchmarks of the learned map).
@@ -124,6 +260,10 @@ pub fn learn_one(
         prototypes: gb.llm().len(),
         selections,
         goal_errors,
+        branches: 1,
+        damped: 0,
+        rollbacks: 0,
+        unreached: Vec::new(),
     };
     (r, gb)
 }
@@ -137,6 +277,18 @@ pub struct SignalSummary {
     pub prototypes_mean: f64,
     /// Final validation RMSE of every run, in run order.
     pub runs_val_rmse_m: Vec<f64>,
+    /// Final test RMSE of every run, in run order.
+    pub runs_test_rmse_m: Vec<f64>,
+    /// Test RMSE after every epoch of every run (m), in run order.
+    pub runs_curve_test_rmse_m: Vec<Vec<f64>>,
+    /// Branches of every run (1 without `[discovery]`), damped goals and
+    /// returns to a snapshot.
+    pub runs_branches: Vec<usize>,
+    pub runs_damped: Vec<usize>,
+    pub runs_rollbacks: Vec<usize>,
+    /// Per run: the goals never reached below the reach threshold, as
+    /// (goal index, best error in metres).
+    pub runs_unreached: Vec<Vec<(usize, f64)>>,
     /// Per-epoch mean over runs.
     pub curve_val_rmse_m: Vec<f64>,
     pub curve_test_rmse_m: Vec<f64>,
@@ -171,6 +323,8 @@ pub struct Report {
     pub wall_s: f64,
     pub samples_per_second: f64,
     pub threads: usize,
+    /// The scenario has `[discovery]`.
+    pub discovery: bool,
 }
 
 fn mean_curve(runs: &[RunResult], f: impl Fn(&RunResult) -> &Vec<f64>) -> Vec<f64> {
@@ -243,6 +397,12 @@ pub fn run_experiment(
                     &rs.iter().map(|r| r.prototypes as f64).collect::<Vec<_>>(),
                 ),
                 runs_val_rmse_m: val.clone(),
+                runs_test_rmse_m: test.clone(),
+                runs_curve_test_rmse_m: rs.iter().map(|r| r.curve_test.clone()).collect(),
+                runs_branches: rs.iter().map(|r| r.branches).collect(),
+                runs_damped: rs.iter().map(|r| r.damped).collect(),
+                runs_rollbacks: rs.iter().map(|r| r.rollbacks).collect(),
+                runs_unreached: rs.iter().map(|r| r.unreached.clone()).collect(),
                 curve_val_rmse_m: mean_curve(rs, |r| &r.curve_val),
                 curve_test_rmse_m: mean_curve(rs, |r| &r.curve_test),
                 goal_errors_mean_m: (0..goals)
@@ -290,6 +450,7 @@ pub fn run_experiment(
         wall_s: wall,
         samples_per_second: samples as f64 / wall,
         threads: rayon::current_num_threads(),
+        discovery: sc.discovery.is_some(),
     }
 }
 
@@ -313,6 +474,35 @@ pub fn format_report(r: &Report) -> String {
             x.val_rmse_std_m * 1e3,
             x.prototypes_mean
         );
+    }
+    if r.discovery {
+        s += &format!(
+            "\n{:<22} {:>14} {:>14} {:>9} {:>7} {:>9} {:>10}\n",
+            "branch discovery",
+            "worst val [mm]",
+            "worst test [mm]",
+            "branches",
+            "damped",
+            "rollbacks",
+            "unreached"
+        );
+        for name in &r.signal_order {
+            let x = &r.signals[name];
+            let max = |v: &[f64]| v.iter().copied().fold(f64::NAN, f64::max);
+            let mean = |v: &[usize]| stats::mean(&v.iter().map(|&u| u as f64).collect::<Vec<_>>());
+            let unreached: Vec<usize> = x.runs_unreached.iter().map(|u| u.len()).collect();
+            s += &format!(
+                "{:<22} {:>14.2} {:>14.2} {:>9.1} {:>7.1} {:>9.1} {:>10.1}\n",
+                name,
+                max(&x.runs_val_rmse_m) * 1e3,
+                max(&x.runs_test_rmse_m) * 1e3,
+                mean(&x.runs_branches),
+                mean(&x.runs_damped),
+                mean(&x.runs_rollbacks),
+                mean(&unreached)
+            );
+        }
+        s += "(means over runs; unreached: goals whose best error stayed above branches.reach_m)\n";
     }
     if !r.ttests.is_empty() {
         s += "\nWelch t-tests on the final validation RMSE:\n";

@@ -78,6 +78,10 @@ enum Cmd {
     Check {
         #[arg(long)]
         scenario: PathBuf,
+        /// One JSON document of what the scenario resolves to: joint limits
+        /// (rad, from the URDF for URDF arms), workspace bounds, home, goals.
+        #[arg(long)]
+        json: bool,
     },
     /// Write a complete scenario for an arm (a URDF chain or a planar
     /// arm): goals on a grid over its reachable region, test goals, a home
@@ -91,8 +95,14 @@ enum Cmd {
         /// One JSON document: {"q": […], "x": […], "in_limits": bool}.
         #[arg(long)]
         json: bool,
+        /// Read postures from standard input instead, one per line (joint
+        /// values separated by spaces), and write one position per line
+        /// (metres, space-separated) until end of input: the same FK for
+        /// programs in other languages (bench/vs_explauto.sh).
+        #[arg(long, conflicts_with_all = ["json", "q"])]
+        stdin: bool,
         /// The joint values, after `--`: `fk --scenario F -- 0 -1.57 …`.
-        #[arg(required = true, allow_negative_numbers = true)]
+        #[arg(required_unless_present = "stdin", allow_negative_numbers = true)]
         q: Vec<f64>,
     },
 }
@@ -291,8 +301,35 @@ fn main() -> Result<()> {
                 .join(" ");
             scenario_cmd::scenario(args, format!("babble-sim {command}"))?;
         }
-        Cmd::Fk { scenario, json, q } => scenario_cmd::fk(&scenario, &q, json)?,
-        Cmd::Check { scenario } => {
+        Cmd::Fk {
+            scenario,
+            stdin: true,
+            ..
+        } => scenario_cmd::fk_stream(&scenario)?,
+        Cmd::Fk {
+            scenario, json, q, ..
+        } => scenario_cmd::fk(&scenario, &q, json)?,
+        Cmd::Check {
+            scenario,
+            json: true,
+        } => {
+            let sc = Scenario::load(&scenario)?;
+            println!(
+                "{}",
+                serde_json::json!({
+                    "name": sc.name,
+                    "joints": sc.robot.dof(),
+                    "dim": sc.robot.dim(),
+                    "joint_limits": sc.robot.limits(),
+                    "workspace": sc.workspace,
+                    "home": sc.home,
+                    "x_home": sc.x_home,
+                    "train": sc.train,
+                    "test": sc.test,
+                })
+            );
+        }
+        Cmd::Check { scenario, .. } => {
             let sc = Scenario::load(&scenario)?;
             println!(
                 "{}: {} joints, {}-D task space, {} training goals{}, {} test goals, x_home = {:?}\nlearning: {:?}",

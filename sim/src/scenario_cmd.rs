@@ -244,3 +244,44 @@ pub fn fk(scenario: &Path, q: &[f64], json: bool) -> Result<()> {
     }
     Ok(())
 }
+
+/// `fk --stdin`: one posture per input line (rad), one position per output
+/// line (m). A line with the wrong count or a non-finite value is an error
+/// that names the line.
+pub fn fk_stream(scenario: &Path) -> Result<()> {
+    use std::io::{BufRead, Write};
+    let sc = Scenario::load(scenario)?;
+    let m = sc.robot.dof();
+    let mut x = vec![0.0; sc.robot.dim()];
+    let stdin = std::io::stdin();
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    let mut q = Vec::with_capacity(m);
+    for (i, line) in stdin.lock().lines().enumerate() {
+        let line = line.context("reading standard input")?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        q.clear();
+        for t in line.split_whitespace() {
+            let v: f64 = t
+                .parse()
+                .with_context(|| format!("line {}: {t:?} is not a number", i + 1))?;
+            if !v.is_finite() {
+                bail!("line {}: joint value {v} is not a finite number", i + 1);
+            }
+            q.push(v);
+        }
+        if q.len() != m {
+            bail!(
+                "line {}: {} joint values, the robot has {m}",
+                i + 1,
+                q.len()
+            );
+        }
+        sc.robot.fk(&q, &mut x);
+        let text: Vec<String> = x.iter().map(|v| format!("{v:.12}")).collect();
+        writeln!(out, "{}", text.join(" "))?;
+        out.flush()?;
+    }
+    Ok(())
+}

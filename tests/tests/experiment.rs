@@ -443,3 +443,38 @@ fn baxter_learns_to_reach_in_the_sim() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("baxter_left_arm.urdf"));
 }
+
+/// A whole-workspace scenario (`[discovery]`): the runner's learner opens
+/// branches itself and reports, per run, the goals it did not reach with
+/// their best errors, in the JSON and in the table.
+#[test]
+fn whole_workspace_runs_report_branches_and_unreached_goals() {
+    let dir = TempDir::new("whole-runner");
+    let json = dir.path().join("r.json");
+    let (text, r) = experiment(
+        "sim/scenarios/planar10-60deg-whole.toml",
+        "random",
+        "2",
+        "60",
+        &json,
+    );
+    assert!(text.contains("branch discovery"), "{text}");
+    let s = &r["signals"]["random"];
+    let reach_m = 0.1 * 0.099316;
+    for run in 0..2 {
+        assert!(s["runs_branches"][run].as_u64().unwrap() >= 2, "{s}");
+        let un = s["runs_unreached"][run].as_array().unwrap();
+        assert!(
+            !un.is_empty(),
+            "after 60 epochs some goals are not reached yet"
+        );
+        for u in un {
+            let (g, e) = (u[0].as_u64().unwrap(), u[1].as_f64().unwrap());
+            assert!(g < 165 && e > reach_m, "{u}");
+        }
+        assert_eq!(
+            s["runs_curve_test_rmse_m"][run].as_array().unwrap().len(),
+            60
+        );
+    }
+}

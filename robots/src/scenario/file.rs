@@ -25,6 +25,20 @@ pub(super) struct File {
     /// Solution branches: home postures explored one after the other.
     #[serde(default)]
     pub(super) branches: Vec<BranchSection>,
+    /// Branches the learner opens itself over a whole reachable region.
+    pub(super) discovery: Option<DiscoverySection>,
+}
+
+/// Every key defaults to `BranchParams::for_radius(learning.radius)`.
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(super) struct DiscoverySection {
+    pub(super) reach_m: Option<f64>,
+    pub(super) max_branches: Option<usize>,
+    pub(super) patience_epochs: Option<u32>,
+    pub(super) blowup_factor: Option<f64>,
+    pub(super) memory_cell_m: Option<f64>,
+    pub(super) memory_cells: Option<usize>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -1,8 +1,9 @@
 //! `[learning]` and `[extrinsic]`: the learning parameters, defaults for
 //! every key left out (babble's `LearningParams`).
 
-use super::file::{ExtrinsicSection, LearningSection};
+use super::file::{DiscoverySection, ExtrinsicSection, LearningSection};
 use super::problems::Problems;
+use babble::branches::BranchParams;
 use babble::{LearningParams, Signal};
 
 pub(super) fn params(
@@ -64,4 +65,23 @@ pub(super) fn params(
         }
     }));
     learning
+}
+
+/// `[discovery]`: branch discovery, every key left out from the rule
+/// [`BranchParams::for_radius`] applied to the learning radius.
+pub(super) fn discovery(d: &DiscoverySection, radius: f64, p: &mut Problems) -> BranchParams {
+    let mut b = BranchParams::for_radius(radius);
+    macro_rules! take {
+        ($($k:ident),*) => { $( if let Some(v) = d.$k { b.$k = v; } )* };
+    }
+    take!(
+        reach_m,
+        max_branches,
+        patience_epochs,
+        blowup_factor,
+        memory_cell_m,
+        memory_cells
+    );
+    p.extend(b.problems());
+    b
 }

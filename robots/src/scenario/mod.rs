@@ -77,6 +77,8 @@ pub struct Scenario {
     pub oarbf: Option<OarbfConfig>,
     /// Empty unless `[[branches]]` are given.
     pub branches: Vec<BranchConfig>,
+    /// Branch discovery over a whole reachable region (`[discovery]`).
+    pub discovery: Option<babble::branches::BranchParams>,
     pub learning: LearningParams,
 }
 
@@ -112,6 +114,13 @@ impl Scenario {
             p.push("[[branches]] need an [oarbf] section (beta_x): the branches are consolidated in the OARBF");
         }
         let learning = learning::params(&f.learning, &f.extrinsic, &mut p);
+        let discovery = f
+            .discovery
+            .as_ref()
+            .map(|d| learning::discovery(d, learning.radius, &mut p));
+        if discovery.is_some() && (f.oarbf.is_some() || !f.branches.is_empty()) {
+            p.push("[discovery] cannot be combined with [oarbf] or [[branches]]: discovery opens its branches itself");
+        }
         p.bail(path)?;
         let mut train = f.goals.train;
         let home_added = !train
@@ -137,6 +146,7 @@ impl Scenario {
             learning,
             oarbf,
             branches,
+            discovery,
         })
     }
 }
@@ -158,6 +168,34 @@ test = [[0.5, 0.5]]
 [learning]
 eta = 0.2
 "#;
+
+    /// `[discovery]`: keys left out follow the rule for the learning
+    /// radius; bad values and combinations are named.
+    #[test]
+    fn discovery_section() {
+        let s = Scenario::parse(
+            &format!("{GOOD}radius = 0.2\n[discovery]\nmax_branches = 4\n"),
+            "t.toml",
+        )
+        .unwrap();
+        let d = s.discovery.unwrap();
+        let rule = babble::branches::BranchParams::for_radius(0.2);
+        assert_eq!(d.max_branches, 4);
+        assert_eq!(
+            (d.reach_m, d.patience_epochs),
+            (rule.reach_m, rule.patience_epochs)
+        );
+        assert!(Scenario::parse(GOOD, "t.toml").unwrap().discovery.is_none());
+        let e = problems(&format!("{GOOD}[discovery]\nreach_m = -1.0\n"));
+        assert!(e.contains("branches.reach_m = -1"), "{e}");
+        let e = problems(&format!("{GOOD}[discovery]\nbogus = 1\n"));
+        assert!(e.contains("bogus"), "{e}");
+        let e = problems(&format!("{GOOD}[discovery]\n[oarbf]\nbeta_x = 5.0\n"));
+        assert!(
+            e.contains("[discovery] cannot be combined with [oarbf]"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn parses_and_adds_home() {

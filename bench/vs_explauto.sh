@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# babble against explauto 1.4.0 side by side on whole-workspace layouts
+# (docs/results/whole-workspace.md): the same arms through the same FK
+# (babble-sim fk --stdin), the same test goals (the scenario's, tips of
+# uniform random postures), the same sample budgets.
+#
+#   bench/vs_explauto.sh                         # every layout, defaults below
+#   RUNS=10 X_RUNS=10 bench/vs_explauto.sh planar10-60deg-whole
+#
+# RUNS: babble runs per signal (interest, random); X_RUNS: explauto runs of
+# its nearest-neighbour model with random goals; X_SLOW_RUNS: runs with its
+# discretized-progress and SAGG-RIAC interest models (slower).
+# Results: bench/results/vs_explauto-<layout>.{babble.json,explauto.jsonl},
+# the table on stdout and in bench/results/vs_explauto.txt.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+RUNS=${RUNS:-10}
+X_RUNS=${X_RUNS:-3}
+X_SLOW_RUNS=${X_SLOW_RUNS:-1}
+BUDGETS=10000,20000,50000
+layouts=("$@")
+[ ${#layouts[@]} -gt 0 ] || layouts=(planar10-60deg-whole planar7-60deg-whole ur5e-whole panda-whole gen3-whole)
+
+venv=target/explauto-venv
+if ! PYTHONPATH=bench MPLBACKEND=Agg "$venv/bin/python" -c 'import explauto_compat, explauto.agent' 2>/dev/null; then
+  python3 -m venv "$venv"
+  # explauto 1.4.0's setup.py uses use_2to3, which setuptools dropped in 58.
+  "$venv/bin/pip" install -q "setuptools<58" wheel numpy scipy scikit-learn matplotlib
+  "$venv/bin/pip" install -q --no-build-isolation explauto==1.4.0
+fi
+cargo build -q --release -p babble-sim
+sim=target/release/babble-sim
+mkdir -p bench/results
+for l in "${layouts[@]}"; do
+  sc=sim/scenarios/$l.toml
+  echo "== $l: babble, $RUNS runs x 500 epochs x 100 samples per signal" >&2
+  $sim experiment --scenario "$sc" --signals interest,random --runs "$RUNS" --epochs 500 \
+    --quiet --json bench/results/vs_explauto-$l.babble.json > /dev/null
+  echo "== $l: explauto" >&2
+  out=bench/results/vs_explauto-$l.explauto.jsonl
+  MPLBACKEND=Agg "$venv/bin/python" bench/vs_explauto.py --scenario "$sc" --babble-sim $sim \
+    --budgets $BUDGETS --runs "$X_RUNS" --models random > "$out"
+  MPLBACKEND=Agg "$venv/bin/python" bench/vs_explauto.py --scenario "$sc" --babble-sim $sim \
+    --budgets $BUDGETS --runs "$X_SLOW_RUNS" --models progress,sagg-riac >> "$out"
+done
+python3 bench/vs_explauto_table.py "${layouts[@]}" | tee bench/results/vs_explauto.txt
+"$venv/bin/python" bench/vs_explauto_plot.py "${layouts[@]}"

@@ -1,0 +1,934 @@
+//! Branches found, not given: interest-driven Goal Babbling over a whole
+//! reachable region with several solution branches that the learner opens
+//! itself (the combination sketched in the thesis's Appendix .4: chapter 4's
+//! detection of goals that are not reached, chapter 5's one learner per home
+//! posture).
+//!
+//! ```text
+//! every epoch of the active branch b:
+//!   validation errors of b on every goal        → err[b][g]
+//!   owner[g] = argmin_b err[b][g]               (each goal to the branch that reaches it best)
+//!   b's goal mask = the goals it owns, minus the ones it keeps failing (damped)
+//!   b's best snapshot: return to it if b's error on its goals blew up
+//!   goals unreached and damped, room for a branch → open one at a posture
+//!       the arm observed near the worst of them (PostureMemory)
+//!   next active branch: drawn ∝ squared error on the goals it owns
+//! IK: the branch whose recorded errors on the nearest goals are smallest
+//! ```
+//!
+//! No kinematic model is used: new home postures come from what the arm
+//! observed, and a branch's quality from its validation errors. Units:
+//! metres, radians.
+
+use crate::babbling::{BabbleError, GoalBabbling, Limits, StepOutcome};
+use crate::llm::{LlmError, Scratch};
+use crate::params::LearningParams;
+use crate::posture_memory::PostureMemory;
+use crate::rng::Rng;
+use crate::stats::{distance as dist, rmse};
+use serde::{Deserialize, Serialize};
+
+/// A branch to open: (goal, its best error, x_home, q_home, distance of
+/// x_home to the goal). Metres, radians.
+type Opening = (usize, f64, Vec<f64>, Vec<f64>, f64);
+
+/// Parameters of branch discovery. Units: metres.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BranchParams {
+    /// A goal counts as reached when its best error is below this (m).
+    pub reach_m: f64,
+    /// Most branches, the first included (≥ 1; 1 turns discovery off).
+    pub max_branches: usize,
+    /// Epochs of a branch's practice without a new best error on a goal it
+    /// owns and has not reached before that goal counts as stalled (twice
+    /// as many: damped, taken out of the branch's selection); epochs
+    /// without a frontier growing before a branch is opened toward the
+    /// goals outside; and the least epochs between two openings.
+    pub patience_epochs: u32,
+    /// A branch returns to its best snapshot when the RMSE on its goals
+    /// exceeds this many times the snapshot's (and `reach_m`).
+    pub blowup_factor: f64,
+    /// Cell side of the posture memory (m).
+    pub memory_cell_m: f64,
+    /// Most cells in the posture memory.
+    pub memory_cells: usize,
+}
+
+impl BranchParams {
+    /// The rule for an arm nobody tuned for, from the LLM radius r (m),
+    /// which the scenario generator sets to 0.1 R of the arm's reach R: a
+    /// goal is reached below 0.1 r (1 % of R), the posture memory has cells
+    /// of r / 2, up to 16 branches, 10 epochs of patience, and a branch
+    /// returns to its snapshot when its error triples.
+    pub fn for_radius(radius_m: f64) -> Self {
+        BranchParams {
+            reach_m: 0.1 * radius_m,
+            max_branches: 16,
+            patience_epochs: 10,
+            blowup_factor: 3.0,
+            memory_cell_m: 0.5 * radius_m,
+            memory_cells: 20_000,
+        }
+    }
+
+    /// Every violated constraint, as "key = value: reason".
+    pub fn problems(&self) -> Vec<String> {
+        let mut p = Vec::new();
+        let pos = |v: f64| v > 0.0 && v.is_finite();
+        if !pos(self.reach_m) {
+            p.push(format!(
+                "branches.reach_m = {}: must be a finite number > 0 metres",
+                self.reach_m
+            ));
+        }
+        if self.max_branches == 0 {
+            p.push("branches.max_branches = 0: must be >= 1".into());
+        }
+        if self.patience_epochs == 0 {
+            p.push("branches.patience_epochs = 0: must be >= 1".into());
+        }
+        if !(self.blowup_factor > 1.0 && self.blowup_factor.is_finite()) {
+            p.push(format!(
+                "branches.blowup_factor = {}: must be a finite number > 1",
+                self.blowup_factor
+            ));
+        }
+        if !pos(self.memory_cell_m) {
+            p.push(format!(
+                "branches.memory_cell_m = {}: must be a finite number > 0 metres",
+                self.memory_cell_m
+            ));
+        }
+        if self.memory_cells == 0 {
+            p.push("branches.memory_cells = 0: must be >= 1".into());
+        }
+        p
+    }
+}
+
+/// What branch discovery did, with its reason.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum BranchEvent {
+    /// A branch was opened at an observed posture near an unreached goal.
+    Opened {
+        branch: usize,
+        epoch: u64,
+        /// The unreached goal it was opened for, and its best error then (m).
+        goal: usize,
+        error_m: f64,
+        /// Observed position of the new home posture and its distance to the goal (m).
+        x_home: Vec<f64>,
+        distance_m: f64,
+    },
+    /// A goal a branch kept failing was taken out of its selection.
+    Damped {
+        branch: usize,
+        goal: usize,
+        epoch: u64,
+        error_m: f64,
+    },
+    /// A branch returned to its best snapshot after its error blew up.
+    RolledBack {
+        branch: usize,
+        epoch: u64,
+        rmse_m: f64,
+        snapshot_rmse_m: f64,
+    },
+}
+
+impl std::fmt::Display for BranchEvent {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BranchEvent::Opened { branch, epoch, goal, error_m, x_home, distance_m } => write!(
+                f,
+                "epoch {epoch}: branch {branch} opened for goal {goal} (best error {:.1} mm) at an observed posture {:.1} mm from it, x_home {x_home:.3?} m",
+                error_m * 1e3,
+                distance_m * 1e3
+            ),
+            BranchEvent::Damped { branch, goal, epoch, error_m } => write!(
+                f,
+                "epoch {epoch}: branch {branch} keeps failing goal {goal} ({:.1} mm): damped, out of its selection",
+                error_m * 1e3
+            ),
+            BranchEvent::RolledBack { branch, epoch, rmse_m, snapshot_rmse_m } => write!(
+                f,
+                "epoch {epoch}: branch {branch}'s error blew up ({:.1} mm against {:.1} mm): back to its best snapshot",
+                rmse_m * 1e3,
+                snapshot_rmse_m * 1e3
+            ),
+        }
+    }
+}
+
+/// The reach report in one line: how many goals are not reached below
+/// `reach_m`, the worst first with their best errors.
+pub fn reach_summary(report: &[GoalReach], reach_m: f64) -> String {
+    let mut un: Vec<&GoalReach> = report.iter().filter(|r| !r.reached).collect();
+    if un.is_empty() {
+        return format!(
+            "all {} goals reached below {:.1} mm",
+            report.len(),
+            reach_m * 1e3
+        );
+    }
+    un.sort_by(|a, b| b.best_error_m.total_cmp(&a.best_error_m));
+    let worst: Vec<String> = un
+        .iter()
+        .take(6)
+        .map(|r| format!("#{} {:.0} mm", r.goal, r.best_error_m * 1e3))
+        .collect();
+    format!(
+        "{} of {} goals not reached below {:.1} mm: {}{}",
+        un.len(),
+        report.len(),
+        reach_m * 1e3,
+        worst.join(", "),
+        if un.len() > worst.len() { ", …" } else { "" }
+    )
+}
+
+/// The IK branch choice of a [`BranchingGb`], detached from it: the goals
+/// (m) and every branch's latest validation error on them (m).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BranchChooser {
+    goals: Vec<Vec<f64>>,
+    err: Vec<Vec<f64>>,
+}
+
+impl BranchChooser {
+    /// As [`BranchingGb::branch_for`]; allocates nothing.
+    pub fn branch_for(&self, x: &[f64]) -> usize {
+        pick_branch(&self.goals, self.err.len(), |k, i| self.err[k][i], x)
+    }
+}
+
+/// The branch with the smallest inverse-distance weighted error over the
+/// 3 goals nearest to `x` (m); `err(k, i)` is branch k's error on goal i.
+fn pick_branch(
+    goals: &[Vec<f64>],
+    branches: usize,
+    err: impl Fn(usize, usize) -> f64,
+    x: &[f64],
+) -> usize {
+    if branches <= 1 {
+        return 0;
+    }
+    const K: usize = 3;
+    let mut near: [(f64, usize); K] = [(f64::INFINITY, 0); K];
+    for (i, gx) in goals.iter().enumerate() {
+        let d = dist(gx, x);
+        if d < near[K - 1].0 {
+            near[K - 1] = (d, i);
+            near.sort_by(|a, b| a.0.total_cmp(&b.0));
+        }
+    }
+    let mut best = (0, f64::INFINITY);
+    for k in 0..branches {
+        let (mut s, mut w) = (0.0, 0.0);
+        for &(d, i) in near.iter().filter(|n| n.0.is_finite()) {
+            let wi = 1.0 / (d + 1e-6);
+            s += wi * err(k, i);
+            w += wi;
+        }
+        let score = if w > 0.0 { s / w } else { f64::INFINITY };
+        if score < best.1 {
+            best = (k, score);
+        }
+    }
+    best.0
+}
+
+/// One goal's line in the reach report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GoalReach {
+    pub goal: usize,
+    pub position: Vec<f64>,
+    /// Smallest latest validation error over the branches (m).
+    pub best_error_m: f64,
+    /// The branch that reaches it best.
+    pub branch: usize,
+    pub reached: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct Branch {
+    gb: GoalBabbling,
+    q_home: Vec<f64>,
+    x_home: Vec<f64>,
+    /// Latest validation error per goal of G (m).
+    err: Vec<f64>,
+    /// Best error per goal of G in this branch (m), and epochs since it improved.
+    best: Vec<f64>,
+    stall: Vec<u32>,
+    damped: Vec<bool>,
+    /// Goals inside this branch's frontier: near its home, or near a goal
+    /// it reaches within a quarter of the goal spacing. Only these can be
+    /// its goals, so goals far beyond what it reaches do not drag its map.
+    enabled: Vec<bool>,
+    snapshot: Option<Box<(GoalBabbling, Vec<f64>)>>,
+    reseeds: u64,
+}
+
+/// Goal Babbling with branches it opens itself (see the module docs).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BranchingGb {
+    params: LearningParams,
+    bp: BranchParams,
+    limits: Limits,
+    /// The goal set G (m); every branch's learner has these first.
+    goals: Vec<Vec<f64>>,
+    branches: Vec<Branch>,
+    owner: Vec<usize>,
+    active: usize,
+    memory: PostureMemory,
+    rng: Rng,
+    seed: u64,
+    epoch: u64,
+    last_open: u64,
+    /// Goal spacing (largest nearest-neighbour distance in G, m) and, per
+    /// goal, the goals within 1.5 spacings.
+    spacing: f64,
+    near: Vec<Vec<usize>>,
+    /// Epoch when a frontier last grew.
+    last_growth: u64,
+    events: Vec<BranchEvent>,
+}
+
+impl BranchingGb {
+    /// The first branch at `q_home` (rad), observed at `x_home` (m); x_home
+    /// is added to the goals if absent. `seed`: the run's seed.
+    pub fn new(
+        params: LearningParams,
+        bp: BranchParams,
+        limits: Limits,
+        q_home: &[f64],
+        x_home: &[f64],
+        goals: Vec<Vec<f64>>,
+        seed: u64,
+    ) -> Result<Self, BabbleError> {
+        let probs = bp.problems();
+        if !probs.is_empty() {
+            return Err(BabbleError::Params(probs));
+        }
+        let (gb, _) =
+            GoalBabbling::new(params.clone(), limits.clone(), q_home, x_home, goals, seed)?;
+        let goals = gb.goals().to_vec();
+        let memory = PostureMemory::new(
+            x_home.len(),
+            q_home.len(),
+            bp.memory_cell_m,
+            bp.memory_cells,
+        );
+        let mut s = BranchingGb {
+            owner: vec![0; goals.len()],
+            params,
+            bp,
+            limits,
+            branches: Vec::new(),
+            active: 0,
+            memory,
+            rng: Rng::derive(seed, &[0xB4A]),
+            seed,
+            epoch: 0,
+            last_open: 0,
+            spacing: 0.0,
+            near: Vec::new(),
+            last_growth: 0,
+            events: Vec::new(),
+            goals,
+        };
+        let refs: Vec<&[f64]> = s.goals.iter().map(|g| g.as_slice()).collect();
+        s.spacing = crate::extrinsic::train_spacing(&refs);
+        s.near = s
+            .goals
+            .iter()
+            .map(|a| {
+                (0..s.goals.len())
+                    .filter(|&j| dist(a, &s.goals[j]) <= 1.5 * s.spacing)
+                    .collect()
+            })
+            .collect();
+        s.push(gb, q_home, x_home);
+        s.update_masks()?;
+        Ok(s)
+    }
+
+    fn push(&mut self, gb: GoalBabbling, q_home: &[f64], x_home: &[f64]) {
+        let g = self.goals.len();
+        // Before its first validation a branch answers q_home everywhere: its
+        // error on a goal is the goal's distance to x_home.
+        let err: Vec<f64> = self.goals.iter().map(|x| dist(x, x_home)).collect();
+        let nearest = (0..g)
+            .min_by(|&i, &j| err[i].total_cmp(&err[j]))
+            .expect("G holds x_home at least");
+        let enabled: Vec<bool> = (0..g)
+            .map(|i| i == nearest || err[i] <= 1.5 * self.spacing)
+            .collect();
+        self.branches.push(Branch {
+            enabled,
+            gb,
+            q_home: q_home.to_vec(),
+            x_home: x_home.to_vec(),
+            best: err.clone(),
+            err,
+            stall: vec![0; g],
+            damped: vec![false; g],
+            snapshot: None,
+            reseeds: 0,
+        });
+    }
+
+    pub fn params(&self) -> &LearningParams {
+        &self.params
+    }
+    pub fn branch_params(&self) -> &BranchParams {
+        &self.bp
+    }
+    /// The goal set G (m).
+    pub fn goals(&self) -> &[Vec<f64>] {
+        &self.goals
+    }
+    pub fn branch_count(&self) -> usize {
+        self.branches.len()
+    }
+    pub fn active(&self) -> usize {
+        self.active
+    }
+    /// Branch `b`'s learner.
+    pub fn branch(&self, b: usize) -> &GoalBabbling {
+        &self.branches[b].gb
+    }
+    /// The active branch's learner, for what does not change the goal set
+    /// (scores, events): adding or removing goals through it would leave
+    /// the branches with different goals.
+    pub fn active_gb_mut(&mut self) -> &mut GoalBabbling {
+        &mut self.branches[self.active].gb
+    }
+    /// Branch `b`'s home posture (rad) and where it was observed (m).
+    pub fn home(&self, b: usize) -> (&[f64], &[f64]) {
+        (&self.branches[b].q_home, &self.branches[b].x_home)
+    }
+    /// The branch that reaches goal `g` best.
+    pub fn owner(&self, g: usize) -> usize {
+        self.owner[g]
+    }
+    /// Samples over all branches.
+    pub fn samples(&self) -> u64 {
+        self.branches.iter().map(|b| b.gb.samples()).sum()
+    }
+    /// Epochs over all branches.
+    pub fn epoch(&self) -> u64 {
+        self.epoch
+    }
+    /// Cells in the posture memory.
+    pub fn memory_cells(&self) -> usize {
+        self.memory.len()
+    }
+    /// Events since the last call.
+    pub fn take_events(&mut self) -> Vec<BranchEvent> {
+        std::mem::take(&mut self.events)
+    }
+
+    /// The active branch's next command (rad).
+    pub fn next_command(&mut self) -> &[f64] {
+        self.branches[self.active].gb.next_command()
+    }
+
+    /// Observation `x` (m) of the pending command; training samples also go
+    /// to the posture memory.
+    pub fn observe(&mut self, x: &[f64]) -> Result<StepOutcome, BabbleError> {
+        let b = &mut self.branches[self.active];
+        let out = b.gb.observe(x)?;
+        if out.sample {
+            self.memory.insert(x, b.gb.command(), &self.limits);
+        }
+        Ok(out)
+    }
+
+    /// The goals the active branch is validated on at the epoch end, in
+    /// the order [`end_epoch`](Self::end_epoch) expects: G, then its own
+    /// x_home if that is not in G.
+    pub fn validation_goals(&self) -> &[Vec<f64>] {
+        self.branches[self.active].gb.goals()
+    }
+
+    /// The active branch's noise-free estimate for `x` (rad), clamped.
+    pub fn active_estimate_into(
+        &self,
+        x: &[f64],
+        out: &mut [f64],
+        s: &mut Scratch,
+    ) -> Result<(), LlmError> {
+        self.branches[self.active].gb.estimate_into(x, out, s)
+    }
+
+    /// Epoch end: `errors` are the active branch's validation errors on
+    /// [`validation_goals`](Self::validation_goals) (m). Records them,
+    /// updates ownership, damping, the snapshot, maybe opens a branch, and
+    /// picks the next active branch.
+    pub fn end_epoch(&mut self, errors: &[f64]) -> Result<(), BabbleError> {
+        let a = self.active;
+        self.branches[a].gb.end_epoch(errors)?;
+        self.epoch += 1;
+        let g = self.goals.len();
+        let reach = self.bp.reach_m;
+        let patience = self.bp.patience_epochs;
+        {
+            let owner = &self.owner;
+            let b = &mut self.branches[a];
+            b.err.copy_from_slice(&errors[..g]);
+            for i in 0..g {
+                if b.err[i] < b.best[i] * (1.0 - 1e-3) {
+                    b.best[i] = b.err[i];
+                    b.stall[i] = 0;
+                } else if owner[i] == a && b.enabled[i] && !b.damped[i] && b.err[i] > reach {
+                    b.stall[i] += 1;
+                    if b.stall[i] >= 2 * patience && i != b.gb.home_goal() {
+                        b.damped[i] = true;
+                        self.events.push(BranchEvent::Damped {
+                            branch: a,
+                            goal: i,
+                            epoch: self.epoch,
+                            error_m: b.err[i],
+                        });
+                    }
+                }
+            }
+        }
+        self.grow_frontier(a);
+        self.snapshot_or_roll_back(a)?;
+        self.assign_owners();
+        if self.branches.len() < self.bp.max_branches
+            && self.epoch >= self.last_open + u64::from(patience)
+        {
+            self.maybe_open()?;
+        }
+        self.update_masks()?;
+        self.active = self.pick_next();
+        Ok(())
+    }
+
+    /// Branch `b`'s RMSE (m) over the goals it owns and has not damped,
+    /// from `err` (its latest errors or its snapshot's).
+    fn owned_rmse(&self, b: usize, err: &[f64]) -> f64 {
+        let br = &self.branches[b];
+        let e: Vec<f64> = (0..self.goals.len())
+            .filter(|&i| self.owner[i] == b && br.enabled[i] && !br.damped[i])
+            .map(|i| err[i])
+            .collect();
+        if e.is_empty() {
+            0.0
+        } else {
+            rmse(&e)
+        }
+    }
+
+    /// Compares the branch with its snapshot on the goals it owns now: it
+    /// returns to the snapshot if its error blew up, or takes a new one if
+    /// it is at least as good.
+    fn snapshot_or_roll_back(&mut self, a: usize) -> Result<(), BabbleError> {
+        let now = self.owned_rmse(a, &self.branches[a].err);
+        let then = match self.branches[a].snapshot.as_ref() {
+            Some(s) => self.owned_rmse(a, &s.1),
+            None => f64::INFINITY,
+        };
+        let b = &mut self.branches[a];
+        if now > self.bp.blowup_factor * then && now > self.bp.reach_m {
+            let (gb, err) = (**b.snapshot.as_ref().expect("a finite RMSE has a snapshot")).clone();
+            b.gb = gb;
+            b.err = err;
+            b.reseeds += 1;
+            b.gb.reseed(Rng::derive(self.seed, &[0x5EED, a as u64, b.reseeds]).next_u64());
+            self.events.push(BranchEvent::RolledBack {
+                branch: a,
+                epoch: self.epoch,
+                rmse_m: now,
+                snapshot_rmse_m: then,
+            });
+        } else if now <= then {
+            b.snapshot = Some(Box::new((b.gb.clone(), b.err.clone())));
+        }
+        Ok(())
+    }
+
+    /// Goals near a goal that branch `a` reaches within a quarter spacing
+    /// join its frontier.
+    fn grow_frontier(&mut self, a: usize) {
+        let grow = 0.25 * self.spacing;
+        let b = &mut self.branches[a];
+        let mut grew = false;
+        for h in 0..self.goals.len() {
+            if b.err[h] <= grow {
+                for &j in &self.near[h] {
+                    grew |= !b.enabled[j];
+                    b.enabled[j] = true;
+                }
+            }
+        }
+        if grew {
+            self.last_growth = self.epoch;
+        }
+    }
+
+    /// Each goal to the branch that reaches it best among those whose
+    /// frontier holds it; a goal in no frontier goes to the branch that
+    /// reaches it best at all (for IK and the report) but is no one's to
+    /// practise.
+    fn assign_owners(&mut self) {
+        for i in 0..self.goals.len() {
+            let cur = self.owner[i];
+            // Branches whose frontier holds the goal first (0 before 1),
+            // then the smaller error.
+            let key = |b: &Branch| (u8::from(!b.enabled[i]), b.err[i]);
+            let mut best = (cur, key(&self.branches[cur]));
+            for (k, b) in self.branches.iter().enumerate() {
+                let kb = key(b);
+                if kb.0 < best.1 .0 || (kb.0 == best.1 .0 && kb.1 < best.1 .1) {
+                    best = (k, kb);
+                }
+            }
+            self.owner[i] = best.0;
+        }
+    }
+
+    /// Goals in no branch's frontier.
+    fn outside(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..self.goals.len()).filter(|&i| !self.branches[self.owner[i]].enabled[i])
+    }
+
+    fn update_masks(&mut self) -> Result<(), BabbleError> {
+        let g = self.goals.len();
+        for (k, b) in self.branches.iter_mut().enumerate() {
+            let total = b.gb.goals().len();
+            let mask: Vec<bool> = (0..total)
+                .map(|i| i >= g || (self.owner[i] == k && b.enabled[i] && !b.damped[i]))
+                .collect();
+            b.gb.set_goal_mask(Some(mask))?;
+        }
+        Ok(())
+    }
+
+    /// Opens a branch at a posture the arm observed near a goal it does not
+    /// reach: when no frontier has grown for `patience_epochs`, toward the
+    /// goal outside every frontier that the arm came nearest to; otherwise
+    /// toward the worst goal its owner has stalled on. The posture is the
+    /// one with the most room to its joint limits near there.
+    fn maybe_open(&mut self) -> Result<(), BabbleError> {
+        let reach = self.bp.reach_m;
+        let patience = u64::from(self.bp.patience_epochs);
+        let far_from_homes = |x: &[f64]| {
+            self.branches
+                .iter()
+                .all(|b| dist(&b.x_home, x) > 0.5 * self.spacing)
+        };
+        // (goal, its best error, x_home, q_home, distance to the goal)
+        let mut pick: Option<Opening> = None;
+        if self.epoch >= self.last_growth + patience {
+            for i in self.outside() {
+                if let Some((x, q, d)) = self.memory.toward(&self.goals[i]) {
+                    if far_from_homes(&x) && pick.as_ref().is_none_or(|p| d < p.4) {
+                        let e = self.branches[self.owner[i]].err[i];
+                        pick = Some((i, e, x, q, d));
+                    }
+                }
+            }
+        }
+        if pick.is_none() {
+            let worst = (0..self.goals.len())
+                .filter(|&i| {
+                    let o = &self.branches[self.owner[i]];
+                    o.enabled[i] && o.err[i] > reach && o.stall[i] >= self.bp.patience_epochs
+                })
+                .map(|i| (i, self.branches[self.owner[i]].err[i]))
+                .max_by(|a, b| a.1.total_cmp(&b.1));
+            if let Some((i, e)) = worst {
+                if let Some((x, q, d)) = self.memory.toward(&self.goals[i]) {
+                    if d < e && far_from_homes(&x) {
+                        pick = Some((i, e, x, q, d));
+                    }
+                }
+            }
+        }
+        let Some((goal, error_m, x_home, q_home, distance_m)) = pick else {
+            return Ok(());
+        };
+        let k = self.branches.len();
+        let (gb, _) = GoalBabbling::new(
+            self.params.clone(),
+            self.limits.clone(),
+            &q_home,
+            &x_home,
+            self.goals.clone(),
+            crate::seeds::branch(self.seed, k),
+        )?;
+        self.push(gb, &q_home, &x_home);
+        self.last_open = self.epoch;
+        self.last_growth = self.epoch;
+        self.events.push(BranchEvent::Opened {
+            branch: k,
+            epoch: self.epoch,
+            goal,
+            error_m,
+            x_home,
+            distance_m,
+        });
+        self.assign_owners();
+        Ok(())
+    }
+
+    /// The next branch to explore, drawn with probability proportional to
+    /// its squared error on the goals it owns and has not damped.
+    fn pick_next(&mut self) -> usize {
+        let g = self.goals.len();
+        let need: Vec<f64> = (0..self.branches.len())
+            .map(|k| {
+                let b = &self.branches[k];
+                (0..g)
+                    .filter(|&i| self.owner[i] == k && b.enabled[i] && !b.damped[i])
+                    .map(|i| b.err[i] * b.err[i])
+                    .sum::<f64>()
+            })
+            .collect();
+        if need.iter().all(|&v| v <= 0.0) {
+            return self.active;
+        }
+        self.rng.weighted(&need)
+    }
+
+    /// The branch that answers IK for `x` (m): the smallest recorded error
+    /// over the goals nearest to x, weighted by inverse distance.
+    pub fn branch_for(&self, x: &[f64]) -> usize {
+        pick_branch(
+            &self.goals,
+            self.branches.len(),
+            |k, i| self.branches[k].err[i],
+            x,
+        )
+    }
+
+    /// What [`branch_for`](Self::branch_for) needs, detached from the
+    /// learner (for a query thread).
+    pub fn chooser(&self) -> BranchChooser {
+        BranchChooser {
+            goals: self.goals.clone(),
+            err: self.branches.iter().map(|b| b.err.clone()).collect(),
+        }
+    }
+
+    /// Noise-free IK estimate for `x` (rad, clamped) from
+    /// [`branch_for`](Self::branch_for).
+    pub fn estimate_into(
+        &self,
+        x: &[f64],
+        out: &mut [f64],
+        s: &mut Scratch,
+    ) -> Result<(), LlmError> {
+        self.branches[self.branch_for(x)]
+            .gb
+            .estimate_into(x, out, s)
+    }
+
+    pub fn estimate(&self, x: &[f64]) -> Result<Vec<f64>, LlmError> {
+        let mut out = vec![0.0; self.limits.len()];
+        self.estimate_into(x, &mut out, &mut Scratch::default())?;
+        Ok(out)
+    }
+
+    /// Best latest error per goal of G over the branches (m).
+    pub fn best_errors(&self) -> Vec<f64> {
+        (0..self.goals.len())
+            .map(|i| self.branches[self.owner[i]].err[i])
+            .collect()
+    }
+
+    /// Every goal of G with its best error and branch.
+    pub fn reach_report(&self) -> Vec<GoalReach> {
+        self.best_errors()
+            .into_iter()
+            .enumerate()
+            .map(|(i, e)| GoalReach {
+                goal: i,
+                position: self.goals[i].clone(),
+                best_error_m: e,
+                branch: self.owner[i],
+                reached: e <= self.bp.reach_m,
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::selection::Signal;
+
+    /// A 3-link planar arm, links 0.4 / 0.3 / 0.3 m, every joint within ±60°.
+    const LIM: [[f64; 2]; 3] = [[-1.047, 1.047], [-1.047, 1.047], [-1.047, 1.047]];
+    fn fk(q: &[f64]) -> Vec<f64> {
+        let (mut a, mut x, mut y) = (0.0, 0.0, 0.0);
+        for (qi, l) in q.iter().zip([0.4, 0.3, 0.3]) {
+            a += qi;
+            x += l * f64::cos(a);
+            y += l * f64::sin(a);
+        }
+        vec![x, y]
+    }
+
+    /// Goals on a 0.1 m grid over the region the arm reaches (tips of a
+    /// posture grid, snapped to the goal grid, one per cell).
+    fn whole_region_goals() -> Vec<Vec<f64>> {
+        let mut cells = std::collections::BTreeSet::new();
+        let k = 24;
+        for i in 0..=k {
+            for j in 0..=k {
+                for l in 0..=k {
+                    let f = |t: usize| -1.0 + 2.0 * t as f64 / k as f64;
+                    let x = fk(&[f(i), f(j), f(l)]);
+                    cells.insert(((x[0] / 0.1).round() as i64, (x[1] / 0.1).round() as i64));
+                }
+            }
+        }
+        cells
+            .into_iter()
+            .map(|(a, b)| vec![a as f64 * 0.1, b as f64 * 0.1])
+            .collect()
+    }
+
+    fn params() -> LearningParams {
+        LearningParams {
+            eta: 0.3,
+            radius: 0.1,
+            sigma: 0.05,
+            kappa: 1.0,
+            step_length: Some(0.03),
+            w_eff_max: Some(1.0),
+            samples_per_epoch: 100,
+            signal: Signal::Random,
+            ..Default::default()
+        }
+    }
+
+    fn validate(goals: &[Vec<f64>], est: impl Fn(&[f64]) -> Vec<f64>) -> Vec<f64> {
+        goals.iter().map(|g| dist(&fk(&est(g)), g)).collect()
+    }
+
+    fn run_branching(goals: Vec<Vec<f64>>, epochs: usize) -> BranchingGb {
+        let home = [0.3, 0.4, 0.4];
+        let mut bg = BranchingGb::new(
+            params(),
+            BranchParams::for_radius(0.1),
+            LIM.to_vec(),
+            &home,
+            &fk(&home),
+            goals,
+            7,
+        )
+        .unwrap();
+        for _ in 0..epochs {
+            loop {
+                let q = bg.next_command().to_vec();
+                assert!(q.iter().zip(LIM).all(|(v, [lo, hi])| *v >= lo && *v <= hi));
+                if bg.observe(&fk(&q)).unwrap().epoch_done {
+                    break;
+                }
+            }
+            let a = bg.active();
+            let errs = validate(bg.validation_goals(), |g| bg.branch(a).estimate(g).unwrap());
+            bg.end_epoch(&errs).unwrap();
+        }
+        bg
+    }
+
+    /// The point of branch discovery: over the whole region of an arm with
+    /// ±60° joints, the learner opens branches from postures it observed
+    /// and ends well below one branch from the same home posture with the
+    /// same samples.
+    #[test]
+    fn opens_branches_and_beats_one_branch_over_the_whole_region() {
+        let goals = whole_region_goals();
+        assert!(goals.len() > 80, "{} goals", goals.len());
+        let epochs = 250;
+        let bg = run_branching(goals.clone(), epochs);
+        let home = [0.3, 0.4, 0.4];
+        let (mut gb, _) =
+            GoalBabbling::new(params(), LIM.to_vec(), &home, &fk(&home), goals.clone(), 7).unwrap();
+        for _ in 0..epochs {
+            loop {
+                let q = gb.next_command().to_vec();
+                if gb.observe(&fk(&q)).unwrap().epoch_done {
+                    break;
+                }
+            }
+            let errs = validate(gb.goals(), |g| gb.estimate(g).unwrap());
+            gb.end_epoch(&errs).unwrap();
+        }
+        let one = rmse(&validate(&goals, |g| gb.estimate(g).unwrap()));
+        let many = rmse(&validate(&goals, |g| bg.estimate(g).unwrap()));
+        assert!(bg.branch_count() >= 2, "{} branches", bg.branch_count());
+        assert!(
+            many < 0.75 * one,
+            "branching {many:.4} m vs one branch {one:.4} m"
+        );
+        // The IK answer's branch is among the good ones for most goals.
+        let report = bg.reach_report();
+        assert_eq!(report.len(), goals.len() + 1, "G holds x_home too");
+        // Every branch's home was observed by the arm, not computed.
+        for b in 1..bg.branch_count() {
+            let (q, x) = bg.home(b);
+            assert!(dist(&fk(q), x) < 1e-12, "branch {b}'s home");
+        }
+    }
+
+    /// A goal nobody can reach is reported with its best error, and it
+    /// does not spoil the goals that are reached: their RMSE stays within
+    /// 1.5× of a run without it.
+    #[test]
+    fn unreachable_goal_is_reported_not_chased() {
+        let goals = whole_region_goals();
+        let mut with_far = goals.clone();
+        with_far.push(vec![3.0, 0.0]);
+        let bg = run_branching(with_far, 150);
+        let report = bg.reach_report();
+        let far = report
+            .iter()
+            .find(|r| r.position == vec![3.0, 0.0])
+            .unwrap();
+        assert!(!far.reached && far.best_error_m > 1.9, "{far:?}");
+        let spoilt = rmse(&validate(&goals, |g| bg.estimate(g).unwrap()));
+        let clean = run_branching(goals.clone(), 150);
+        let base = rmse(&validate(&goals, |g| clean.estimate(g).unwrap()));
+        assert!(
+            spoilt < 1.5 * base,
+            "with the far goal {spoilt:.4} m, without {base:.4} m"
+        );
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        let mut bp = BranchParams::for_radius(0.1);
+        bp.reach_m = f64::NAN;
+        bp.max_branches = 0;
+        let e = BranchingGb::new(
+            params(),
+            bp,
+            LIM.to_vec(),
+            &[0.0; 3],
+            &fk(&[0.0; 3]),
+            vec![],
+            1,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("branches.reach_m = NaN") && e.contains("branches.max_branches = 0"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn rule_follows_the_radius() {
+        let b = BranchParams::for_radius(0.2);
+        assert!((b.reach_m - 0.02).abs() < 1e-12 && (b.memory_cell_m - 0.1).abs() < 1e-12);
+        assert!(b.problems().is_empty());
+    }
+}

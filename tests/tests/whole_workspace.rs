@@ -1,0 +1,163 @@
+//! The whole reachable workspace of an untuned arm, live: babbled in
+//! lockstep against babble-sim on `planar10-60deg-whole` (10 links of
+//! 0.1 m, every joint within ±60°, goals over everything it reaches) opens
+//! solution branches by itself, answers IK on both sides of the arm, reports
+//! the goals it does not reach in status, and comes back with its branches
+//! after a restart. Real processes over real iceoryx2 services.
+
+use babble_tests::client::Client;
+use babble_tests::{babblectl, babblectl_json, daemon_with_sim, unique_prefix, Proc, TempDir};
+use std::time::Duration;
+
+const SCENARIO: &str = "sim/scenarios/planar10-60deg-whole.toml";
+const EPOCHS: u64 = 300;
+
+/// The scenario's arm: 10 links of 0.1 m (m, rad).
+fn fk(q: &[f64]) -> [f64; 2] {
+    let (mut a, mut x, mut y) = (0.0, 0.0, 0.0);
+    for v in q {
+        a += v;
+        x += 0.1 * a.cos();
+        y += 0.1 * a.sin();
+    }
+    [x, y]
+}
+
+fn goals(prefix: &str) -> Vec<[f64; 2]> {
+    let g = babblectl_json(prefix, &["goals", "list"]);
+    g["goals"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()])
+        .collect()
+}
+
+/// IK error (m) and answering branch for target `g`.
+fn ik_error(prefix: &str, g: [f64; 2]) -> (f64, u64) {
+    let (a, b) = (g[0].to_string(), g[1].to_string());
+    let ans = babblectl_json(prefix, &["ik", "--", &a, &b]);
+    assert_eq!(ans["status"], "ok", "{ans}");
+    let q: Vec<f64> = ans["q"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let x = fk(&q);
+    (
+        ((x[0] - g[0]).powi(2) + (x[1] - g[1]).powi(2)).sqrt(),
+        ans["branch"].as_u64().unwrap(),
+    )
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+#[test]
+fn planar10_60deg_whole_lockstep_opens_branches_answers_both_sides_and_reports_reach() {
+    let dir = TempDir::new("whole");
+    let prefix = unique_prefix("whole");
+    let state = dir.path().join("state");
+    let log_path = dir.path().join("babbled.log");
+    let d = Proc(
+        daemon_with_sim(SCENARIO, &prefix, &state)
+            .arg("--lockstep")
+            .env("RUST_LOG", "info")
+            .stderr(std::fs::File::create(&log_path).unwrap())
+            .spawn()
+            .unwrap(),
+    );
+    let c = Client::new(&prefix);
+    let st = c
+        .status_where(Duration::from_secs(300), |s| s.epoch >= EPOCHS)
+        .unwrap_or_else(|| panic!("no status with epoch >= {EPOCHS} within 300 s"));
+    let paused = babblectl(&prefix, &["pause"]);
+    assert!(paused.status.success(), "{paused:?}");
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(
+        st.branches >= 2,
+        "{} branches after {EPOCHS} epochs",
+        st.branches
+    );
+    // Unreached goals are reported, with the count in the text (status
+    // after the pause: the learner is still now).
+    let sj = babblectl_json(&prefix, &["status"]);
+    assert_eq!(sj["mode"], "paused", "{sj}");
+    let (unreached, reach) = (
+        sj["unreached"].as_u64().unwrap(),
+        sj["reach"].as_str().unwrap(),
+    );
+    if unreached > 0 {
+        assert!(
+            reach.starts_with(&format!("{unreached} of ")) && reach.contains("not reached below"),
+            "{sj}"
+        );
+    } else {
+        assert!(reach.starts_with("all "), "{sj}");
+    }
+    assert!(
+        sj["branches"].as_u64().unwrap() >= st.branches as u64,
+        "{sj}"
+    );
+    // IK on both sides of the arm (behind-left and in front-right of the
+    // base), answered from whichever branch the learner picks.
+    let g = goals(&prefix);
+    let (mut left, mut right, mut used) =
+        (Vec::new(), Vec::new(), std::collections::BTreeSet::new());
+    for p in &g {
+        if p[0] < -0.3 || p[0] > 0.3 {
+            let (e, b) = ik_error(&prefix, *p);
+            used.insert(b);
+            if p[0] < -0.3 {
+                left.push(e);
+            } else {
+                right.push(e);
+            }
+        }
+    }
+    let (ml, mr) = (median(left.clone()), median(right.clone()));
+    assert!(
+        ml <= 0.010 && mr <= 0.010,
+        "IK median error: left {:.1} mm over {} goals, right {:.1} mm over {} goals",
+        ml * 1e3,
+        left.len(),
+        mr * 1e3,
+        right.len()
+    );
+    assert!(used.len() >= 2, "every answer came from branch {used:?}");
+    // The goal set is fixed with discovery: edits are refused, clearly.
+    let add = babblectl(&prefix, &["goals", "add", "--", "0.2", "0.2"]);
+    assert!(!add.status.success());
+    assert!(
+        String::from_utf8_lossy(&add.stderr).contains("fixed with branch discovery"),
+        "{add:?}"
+    );
+    assert!(d.terminate().success());
+    let log = std::fs::read_to_string(&log_path).unwrap();
+    assert!(
+        log.contains("branch 1 opened for goal"),
+        "no branch opened in the log"
+    );
+    // A restart resumes the same learner: its branches and epochs.
+    let d = Proc(
+        daemon_with_sim(SCENARIO, &prefix, &state)
+            .arg("--lockstep")
+            .stderr(std::fs::File::create(dir.path().join("again.log")).unwrap())
+            .spawn()
+            .unwrap(),
+    );
+    drop(c);
+    let again = Client::new(&prefix)
+        .status_where(Duration::from_secs(60), |s| s.epoch >= st.epoch)
+        .expect("no status after the restart");
+    assert!(
+        again.branches >= st.branches,
+        "{} branches before, {} after",
+        st.branches,
+        again.branches
+    );
+    assert!(d.terminate().success());
+}
