@@ -120,7 +120,8 @@ pub enum BranchEvent {
         x_home: Vec<f64>,
         distance_m: f64,
     },
-    /// A goal a branch kept failing was taken out of its selection.
+    /// A goal was taken out of a branch's selection: the branch kept
+    /// failing it, or practised it most before its error blew up.
     Damped {
         branch: usize,
         goal: usize,
@@ -267,6 +268,9 @@ struct Branch {
     enabled: Vec<bool>,
     snapshot: Option<Box<(GoalBabbling, Vec<f64>)>>,
     reseeds: u64,
+    /// Trials per goal of G since the snapshot: on a return to the
+    /// snapshot, the goal practised most is damped (it dragged the map).
+    trials: Vec<u32>,
 }
 
 /// Goal Babbling with branches it opens itself (see the module docs).
@@ -375,6 +379,7 @@ impl BranchingGb {
             damped: vec![false; g],
             snapshot: None,
             reseeds: 0,
+            trials: vec![0; g],
         });
     }
 
@@ -441,6 +446,11 @@ impl BranchingGb {
         let out = b.gb.observe(x)?;
         if out.sample {
             self.memory.insert(x, b.gb.command(), &self.limits);
+        }
+        if let Some((g, _)) = out.goal_error {
+            if let Some(t) = b.trials.get_mut(g) {
+                *t += 1;
+            }
         }
         Ok(out)
     }
@@ -545,8 +555,23 @@ impl BranchingGb {
                 rmse_m: now,
                 snapshot_rmse_m: then,
             });
+            let home = b.gb.home_goal();
+            let culprit = (0..b.trials.len())
+                .filter(|&i| i != home && b.trials[i] > 0 && !b.damped[i])
+                .max_by_key(|&i| b.trials[i]);
+            if let Some(i) = culprit {
+                b.damped[i] = true;
+                self.events.push(BranchEvent::Damped {
+                    branch: a,
+                    goal: i,
+                    epoch: self.epoch,
+                    error_m: b.err[i],
+                });
+            }
+            b.trials.fill(0);
         } else if now <= then {
             b.snapshot = Some(Box::new((b.gb.clone(), b.err.clone())));
+            b.trials.fill(0);
         }
         Ok(())
     }
