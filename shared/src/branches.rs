@@ -462,16 +462,6 @@ impl BranchingGb {
         self.branches[self.active].gb.goals()
     }
 
-    /// The active branch's noise-free estimate for `x` (rad), clamped.
-    pub fn active_estimate_into(
-        &self,
-        x: &[f64],
-        out: &mut [f64],
-        s: &mut Scratch,
-    ) -> Result<(), LlmError> {
-        self.branches[self.active].gb.estimate_into(x, out, s)
-    }
-
     /// Epoch end: `errors` are the active branch's validation errors on
     /// [`validation_goals`](Self::validation_goals) (m). Records them,
     /// updates ownership, damping, the snapshot, maybe opens a branch, and
@@ -894,7 +884,6 @@ mod tests {
             many < 0.75 * one,
             "branching {many:.4} m vs one branch {one:.4} m"
         );
-        // The IK answer's branch is among the good ones for most goals.
         let report = bg.reach_report();
         assert_eq!(report.len(), goals.len() + 1, "G holds x_home too");
         // Every branch's home was observed by the arm, not computed.

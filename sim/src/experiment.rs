@@ -36,6 +36,17 @@ pub struct RunResult {
     pub unreached: Vec<(usize, f64)>,
 }
 
+/// What the runner's robot observes at posture `q` (rad): its FK (m), plus
+/// the scenario's observation noise when `noise` is given.
+fn sense(sc: &Scenario, q: &[f64], x: &mut [f64], noise: Option<&mut Rng>) {
+    sc.robot.fk(q, x);
+    if let Some(rng) = noise {
+        for v in x.iter_mut() {
+            *v += sc.noise_m * rng.normal();
+        }
+    }
+}
+
 pub(crate) fn errors_on(
     sc: &Scenario,
     gb: &GoalBabbling,
@@ -117,12 +128,7 @@ pub fn learn_branching(
     for _ in 0..epochs {
         loop {
             let c = bg.next_command();
-            sc.robot.fk(c, &mut x);
-            if noisy {
-                for v in x.iter_mut() {
-                    *v += sc.noise_m * obs_rng.normal();
-                }
-            }
+            sense(sc, c, &mut x, noisy.then_some(&mut obs_rng));
             let out = bg.observe(&x).expect("observations are finite");
             if let Some((g, _)) = out.goal_error {
                 if g < selections.len() {
@@ -138,14 +144,10 @@ pub fn learn_branching(
             .validation_goals()
             .iter()
             .map(|g| {
-                bg.active_estimate_into(g, &mut q, &mut scratch)
+                bg.branch(bg.active())
+                    .estimate_into(g, &mut q, &mut scratch)
                     .expect("goals are validated");
-                sc.robot.fk(&q, &mut x);
-                if noisy {
-                    for v in x.iter_mut() {
-                        *v += sc.noise_m * obs_rng.normal();
-                    }
-                }
+                sense(sc, &q, &mut x, noisy.then_some(&mut obs_rng));
                 dist(&x, g)
             })
             .collect();
@@ -230,12 +232,7 @@ pub fn learn_one(
     for _ in 0..epochs {
         loop {
             let q = gb.next_command();
-            sc.robot.fk(q, &mut x);
-            if noisy {
-                for v in x.iter_mut() {
-                    *v += sc.noise_m * obs_rng.normal();
-                }
-            }
+            sense(sc, q, &mut x, noisy.then_some(&mut obs_rng));
             let out = gb.observe(&x).expect("observations are finite");
             if let Some((g, _)) = out.goal_error {
                 selections[g] += 1;
