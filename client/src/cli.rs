@@ -98,6 +98,10 @@ pub enum Cmd {
 #[derive(Subcommand)]
 pub enum GoalsCmd {
     List,
+    /// Every goal with its role, selection score and error; with branch
+    /// discovery the reach report (best error over the branches, goals no
+    /// branch reaches marked "unreached").
+    Info,
     Add {
         #[arg(allow_negative_numbers = true, num_args = 1..=3, required = true)]
         x: Vec<f64>,

@@ -256,6 +256,12 @@ where
             }),
             ("novel", BLACK, |f| f & goal_flag::NOVEL != 0),
         ];
+        let unreached: Vec<(f64, f64)> = info
+            .iter()
+            .filter(|g| g[2] as u32 & goal_flag::UNREACHED != 0)
+            .map(|g| (g[0], g[1]))
+            .collect();
+        let n_sets = sets.len();
         for (k, (name, color, pick)) in sets.into_iter().enumerate() {
             let pts: Vec<(f64, f64)> = info
                 .iter()
@@ -270,6 +276,23 @@ where
                 let y = (MARGIN + 10 + 24 * k as u32) as i32;
                 l.draw(&Circle::new((16, y), 6, color.filled()))?;
                 l.draw(&Text::new(name, (30, y - 8), ("sans-serif", 15)))?;
+            }
+        }
+        // The reach report (branch discovery): goals no branch reaches.
+        if !unreached.is_empty() {
+            chart.draw_series(
+                unreached
+                    .into_iter()
+                    .map(|p| Cross::new(p, 6, ShapeStyle::from(&MAGENTA).stroke_width(2))),
+            )?;
+            if let Some(l) = &legend_area {
+                let y = (MARGIN + 10 + 24 * n_sets as u32) as i32;
+                l.draw(&Cross::new(
+                    (16, y),
+                    6,
+                    ShapeStyle::from(&MAGENTA).stroke_width(2),
+                ))?;
+                l.draw(&Text::new("unreached", (30, y - 8), ("sans-serif", 15)))?;
             }
         }
     }

@@ -473,6 +473,12 @@ impl Daemon {
                 control_answer(answer::OK, &format!("{} epochs", c.len()), &flat)
             }
             Control::GoalInfo(from) => {
+                // With discovery: the reach report (best error over the
+                // branches, unreached below reach_m).
+                let reach = match &self.sess.learner {
+                    Learner::Branching(b) => b.reach_report(),
+                    _ => Vec::new(),
+                };
                 let gb = self.sess.gb_mut();
                 let scores = gb.scores();
                 let st = gb.strategy();
@@ -497,10 +503,17 @@ impl Daemon {
                             flags |= goal_flag::AUXILIARY;
                         }
                     }
+                    let mut error = gb.errors().latest(i).unwrap_or(f64::NAN);
+                    if let Some(r) = reach.get(i) {
+                        error = r.best_error_m;
+                        if !r.reached {
+                            flags |= goal_flag::UNREACHED;
+                        }
+                    }
                     flat.extend_from_slice(g);
                     flat.push(flags as f64);
                     flat.push(scores.get(i).copied().unwrap_or(f64::NAN));
-                    flat.push(gb.errors().latest(i).unwrap_or(f64::NAN));
+                    flat.push(error);
                 }
                 control_answer(answer::OK, &format!("{} goals", goals.len()), &flat)
             }

@@ -11,6 +11,7 @@
 use crate::learner::Learner;
 use anyhow::{anyhow, Result};
 use arc_swap::ArcSwap;
+use babble::anchors::Anchors;
 use babble::branches::BranchChooser;
 use babble::llm::{Llm, Scratch};
 use babble::oarbf::{Oarbf, Query, QueryParams};
@@ -47,6 +48,10 @@ pub struct Model {
     pub net: Option<Arc<Oarbf>>,
     /// With branch discovery: which branch answers a target by default.
     pub chooser: Option<Arc<BranchChooser>>,
+    /// With branch discovery: the observed samples LLM answers are
+    /// anchored on (`babble::anchors`), copied once per epoch, and the
+    /// learner's epoch when copied.
+    pub anchors: Option<(u64, Arc<Anchors>)>,
     pub query: QueryParams,
     pub joint_limits: Vec<[f64; 2]>,
     /// The robot's latest measured posture (rad) and observed position
@@ -76,12 +81,17 @@ impl Model {
             })
         };
         let mut chooser = None;
+        let mut anchors = None;
         let (branches, active, net) = match learner {
             Learner::Single(gb) => (vec![fresh(&[], &[], gb.llm())], 0, None),
             // A branch is copied when it learned since `prev` (several may
             // have explored between two snapshots, or returned to a snapshot).
             Learner::Branching(b) => {
                 chooser = Some(Arc::new(b.chooser()));
+                anchors = match prev.and_then(|p| p.anchors.as_ref()) {
+                    Some((e, a)) if *e == b.epoch() => Some((*e, a.clone())),
+                    _ => Some((b.epoch(), Arc::new(b.anchors().clone()))),
+                };
                 let branches = (0..b.branch_count())
                     .map(|k| {
                         let gb = b.branch(k);
@@ -123,6 +133,7 @@ impl Model {
             active,
             net,
             chooser,
+            anchors,
             query,
             joint_limits: joint_limits.to_vec(),
             q_now: q_now.to_vec(),
@@ -323,6 +334,18 @@ fn ik(model: &Model, v: Valid, s: &mut Scratches) -> KinematicsAnswer {
                 .is_err()
             {
                 return kin_answer(answer::REJECTED, "target has the wrong dimension");
+            }
+            // Anchored on the branch's sample observed nearest to x.
+            if let Some((_, anchors)) = &model.anchors {
+                if let Some((xa, qa, _)) = anchors.nearest(x, b as u16) {
+                    if model.branches[b]
+                        .llm
+                        .predict_into(xa, &mut s.start[..m], &mut s.llm)
+                        .is_ok()
+                    {
+                        babble::anchors::shift(&mut s.q[..m], qa, &s.start[..m]);
+                    }
+                }
             }
             a.iterations = 1;
             a.converged = 1;

@@ -220,7 +220,8 @@ pub mod op {
     /// test RMSE m) triples; reason "N epochs".
     pub const CURVE: u32 = 8;
     /// Goals from `index` on with their state: position, flags (goal_flag),
-    /// selection score, latest error E(g) (m, NaN if none).
+    /// selection score, latest error E(g) (m, NaN if none; with branch
+    /// discovery the best latest error over the branches, the reach report).
     pub const GOAL_INFO: u32 = 9;
     /// Solution branch `index`: values = its home posture (rad), reason =
     /// its name; REJECTED past the last branch.
@@ -233,6 +234,9 @@ pub mod goal_flag {
     pub const DEMO: u32 = 2;
     pub const NOVEL: u32 = 4;
     pub const AUXILIARY: u32 = 8;
+    /// With branch discovery: no branch reaches it below `reach_m`; the
+    /// error column is then the best error over the branches.
+    pub const UNREACHED: u32 = 16;
 }
 
 /// client → daemon: a control operation.

@@ -136,7 +136,9 @@ class Verdict:
 @dataclass
 class GoalInfo:
     """A goal with its state: position (m), role, selection score, latest
-    error E(g) (m; None before its first trial)."""
+    error E(g) (m; None before its first trial). With branch discovery the
+    error is the best over the branches, and ``unreached`` says that no
+    branch reaches the goal below the scenario's ``reach_m``."""
 
     index: int
     x: np.ndarray
@@ -146,6 +148,7 @@ class GoalInfo:
     auxiliary: bool
     score: Optional[float]
     error_m: Optional[float]
+    unreached: bool = False
 
 
 @dataclass
@@ -404,6 +407,7 @@ class Client:
                     auxiliary=bool(f & m.goal_flag.AUXILIARY),
                     score=_num(row[dim + 1]),
                     error_m=_num(row[dim + 2]),
+                    unreached=bool(f & m.goal_flag.UNREACHED),
                 )
             )
         return out

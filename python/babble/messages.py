@@ -76,6 +76,7 @@ class goal_flag(_Codes):
     DEMO = 2
     NOVEL = 4
     AUXILIARY = 8
+    UNREACHED = 16
 
 
 class run_mode(_Codes):

@@ -32,8 +32,14 @@ use std::fmt::Write;
 pub const SAMPLES: usize = 200_000;
 /// Candidate home postures.
 pub const HOME_CANDIDATES: usize = 4_000;
-/// Most training goals the default spacing gives.
+/// Most training goals the default spacing gives inside a `--box`.
 pub const DEFAULT_MAX_GOALS: usize = 200;
+/// Most training goals the default spacing gives over a whole reachable
+/// region (no `--box`), where branch discovery learns.
+pub const WHOLE_MAX_GOALS: usize = 600;
+/// Steps of 1.25 below R/10 the default spacing may take over a whole
+/// region (to R/10 / 1.25^4 = 0.041 R).
+const MAX_FINER_STEPS: usize = 4;
 use crate::scenario::goals::REACH_TOL;
 
 /// How the scenario names its robot.
@@ -60,7 +66,8 @@ pub struct Request {
     /// `None`: all it can reach.
     pub region: Option<Vec<[f64; 2]>>,
     /// Goal grid spacing (m); `None`: the smallest of R/10 · 1.25^k that
-    /// gives at most [`DEFAULT_MAX_GOALS`] goals.
+    /// gives at most [`DEFAULT_MAX_GOALS`] goals inside a box (k ≥ 0), at
+    /// most [`WHOLE_MAX_GOALS`] over the whole region (k ≥ −4).
     pub spacing: Option<f64>,
     pub test: usize,
     pub seed: u64,
@@ -278,8 +285,7 @@ pub fn generate(req: &Request, robot: &Robot) -> Result<Generated, GenerateError
             reason: format!("none of {SAMPLES} sampled postures reaches inside --box"),
         });
     }
-    let mut spacing = req.spacing.unwrap_or(reach / 10.0);
-    let (region, cells) = loop {
+    let at = |spacing: f64| {
         let mut region = Region {
             voxel: 0.5 * spacing,
             occupied: HashMap::new(),
@@ -289,11 +295,40 @@ pub fn generate(req: &Request, robot: &Robot) -> Result<Generated, GenerateError
             let k = region.key(x);
             region.occupied.entry(k).or_insert_with(|| q.clone());
         }
-        let (cells, dropped) = grid(&region, spacing, &bbox, &req.region);
-        if req.spacing.is_some() || cells.len() <= DEFAULT_MAX_GOALS {
-            break (region, (cells, dropped));
+        let cells = grid(&region, spacing, &bbox, &req.region);
+        (region, cells)
+    };
+    let most = if req.region.is_some() {
+        DEFAULT_MAX_GOALS
+    } else {
+        WHOLE_MAX_GOALS
+    };
+    // The default: the smallest R/10 · 1.25^k with at most `most` goals;
+    // k < 0 (finer than R/10) only over a whole region.
+    let (spacing, region, cells) = match req.spacing {
+        Some(s) => {
+            let (region, cells) = at(s);
+            (s, region, cells)
         }
-        spacing *= 1.25;
+        None => {
+            let mut spacing = reach / 10.0;
+            let mut best = at(spacing);
+            while best.1 .0.len() > most {
+                spacing *= 1.25;
+                best = at(spacing);
+            }
+            if req.region.is_none() {
+                for _ in 0..MAX_FINER_STEPS {
+                    let finer = at(spacing / 1.25);
+                    if finer.1 .0.len() > most {
+                        break;
+                    }
+                    spacing /= 1.25;
+                    best = finer;
+                }
+            }
+            (spacing, best.0, best.1)
+        }
     };
     let (cells, dropped_margin) = cells;
     let mut train = Vec::new();
@@ -513,7 +548,11 @@ fn write_toml(
         0.03 * reach
     );
     let _ = writeln!(s, "w_eff_max = {:.6}       # R (m/rad)", reach);
-    s.push_str("sigma = 0.05                 # rad\neta = 0.3\nkappa = 1.0\nlambda = 0.5\nwindow = 4\nsamples_per_epoch = 100\nreplay = true\nsignal = \"interest\"\n");
+    s.push_str("sigma = 0.05                 # rad\neta = 0.3\nkappa = 1.0\nlambda = 0.5\nwindow = 4\nsamples_per_epoch = 100\nreplay = true\n");
+    // Goals at random: on arms nobody tuned, interest loses runs (the worst
+    // of 20 runs 6.8–9.4× the median on ur5e, panda and the planar whole
+    // regions; random goals 1.2–1.5×, docs/results/whole-workspace.md).
+    s.push_str("signal = \"random\"            # interest loses runs on untuned layouts (docs/scenarios.md)\n");
     if req.region.is_none() {
         // The whole reachable region: one home posture's branch does not
         // cover it; the learner opens its own (babble::branches). Its

@@ -20,6 +20,7 @@
 //! observed, and a branch's quality from its validation errors. Units:
 //! metres, radians.
 
+use crate::anchors::Anchors;
 use crate::babbling::{BabbleError, GoalBabbling, Limits, StepOutcome};
 use crate::llm::{LlmError, Scratch};
 use crate::params::LearningParams;
@@ -27,6 +28,10 @@ use crate::posture_memory::PostureMemory;
 use crate::rng::Rng;
 use crate::stats::{distance as dist, rmse};
 use serde::{Deserialize, Serialize};
+
+/// Anchor records per posture-memory cell allowed (anchors have cells of
+/// half the side, one record per branch).
+const ANCHORS_PER_CELL: usize = 5;
 
 /// A branch to open: (goal, its best error, x_home, q_home, distance of
 /// x_home to the goal). Metres, radians.
@@ -285,6 +290,8 @@ pub struct BranchingGb {
     owner: Vec<usize>,
     active: usize,
     memory: PostureMemory,
+    /// Observed samples per cell and branch, for anchored IK.
+    anchors: Anchors,
     rng: Rng,
     seed: u64,
     epoch: u64,
@@ -323,7 +330,14 @@ impl BranchingGb {
             bp.memory_cell_m,
             bp.memory_cells,
         );
+        let anchors = Anchors::new(
+            x_home.len(),
+            q_home.len(),
+            0.5 * bp.memory_cell_m,
+            ANCHORS_PER_CELL * bp.memory_cells,
+        );
         let mut s = BranchingGb {
+            anchors,
             owner: vec![0; goals.len()],
             params,
             bp,
@@ -446,6 +460,7 @@ impl BranchingGb {
         let out = b.gb.observe(x)?;
         if out.sample {
             self.memory.insert(x, b.gb.command(), &self.limits);
+            self.anchors.insert(x, b.gb.command(), self.active as u16);
         }
         if let Some((g, _)) = out.goal_error {
             if let Some(t) = b.trials.get_mut(g) {
@@ -730,17 +745,51 @@ impl BranchingGb {
         }
     }
 
-    /// Noise-free IK estimate for `x` (rad, clamped) from
-    /// [`branch_for`](Self::branch_for).
+    /// The IK answer for `x` (rad, clamped): branch b from
+    /// [`branch_for`](Self::branch_for), anchored on the sample of b
+    /// observed nearest to x ([`anchored_into`](Self::anchored_into)).
     pub fn estimate_into(
         &self,
         x: &[f64],
         out: &mut [f64],
         s: &mut Scratch,
     ) -> Result<(), LlmError> {
-        self.branches[self.branch_for(x)]
-            .gb
-            .estimate_into(x, out, s)
+        self.anchored_into(self.branch_for(x), x, out, s)
+    }
+
+    /// Branch `b`'s answer for `x` (rad, clamped), anchored
+    /// ([`crate::anchors`]): q_a + g_b(x) − g_b(x_a) with b's sample
+    /// (x_a, q_a) observed nearest to x, within two anchor cells; g_b(x)
+    /// when b has none there.
+    pub fn anchored_into(
+        &self,
+        b: usize,
+        x: &[f64],
+        out: &mut [f64],
+        s: &mut Scratch,
+    ) -> Result<(), LlmError> {
+        let gb = &self.branches[b].gb;
+        let Some((xa, qa, _)) = self.anchors.nearest(x, b as u16) else {
+            return gb.estimate_into(x, out, s);
+        };
+        let mut stack = [0.0; 32];
+        let mut heap = Vec::new();
+        let g_xa = if out.len() <= stack.len() {
+            &mut stack[..out.len()]
+        } else {
+            heap.resize(out.len(), 0.0);
+            &mut heap[..]
+        };
+        gb.llm().predict_into(x, out, s)?;
+        gb.llm().predict_into(xa, g_xa, s)?;
+        crate::anchors::shift(out, qa, g_xa);
+        crate::babbling::clamp_to_limits(out, &self.limits);
+        Ok(())
+    }
+
+    /// The anchors (observed samples per cell and branch).
+    pub fn anchors(&self) -> &Anchors {
+        &self.anchors
     }
 
     pub fn estimate(&self, x: &[f64]) -> Result<Vec<f64>, LlmError> {
@@ -914,6 +963,39 @@ mod tests {
         assert!(
             spoilt < 1.5 * base,
             "with the far goal {spoilt:.4} m, without {base:.4} m"
+        );
+    }
+
+    /// Between the goals, answers anchored on observed samples beat the
+    /// branches' maps alone (median 1.8 mm against 6.7 mm here; the RMSE
+    /// is dominated by points no branch reaches), and stay inside the
+    /// joint limits.
+    #[test]
+    fn anchored_answers_beat_the_maps_alone_between_the_goals() {
+        let bg = run_branching(whole_region_goals(), 150);
+        assert!(!bg.anchors().is_empty());
+        let mut rng = Rng::derive(99, &[1]);
+        let tests: Vec<Vec<f64>> = (0..200)
+            .map(|_| fk(&LIM.map(|[lo, hi]| lo + (hi - lo) * rng.uniform())))
+            .collect();
+        let mut s = Scratch::default();
+        let mut q = vec![0.0; 3];
+        let (mut anchored, mut alone) = (Vec::new(), Vec::new());
+        for x in &tests {
+            bg.estimate_into(x, &mut q, &mut s).unwrap();
+            assert!(q.iter().zip(LIM).all(|(v, [lo, hi])| *v >= lo && *v <= hi));
+            anchored.push(dist(&fk(&q), x));
+            bg.branch(bg.branch_for(x))
+                .estimate_into(x, &mut q, &mut s)
+                .unwrap();
+            alone.push(dist(&fk(&q), x));
+        }
+        let (a, b) = (rmse(&anchored), rmse(&alone));
+        let med = |v: &[f64]| crate::stats::median(v).unwrap();
+        let (ma, mb) = (med(&anchored), med(&alone));
+        assert!(
+            ma < 0.5 * mb && a <= b,
+            "median anchored {ma:.4} m, maps alone {mb:.4} m; RMSE {a:.4} m, {b:.4} m"
         );
     }
 

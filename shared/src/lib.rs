@@ -21,6 +21,7 @@
 //! the daemon and the experiment runner wire these parts to a robot.
 //! Units: task space in metres, joint space in radians.
 
+pub mod anchors;
 pub mod arbf;
 pub mod associative;
 pub mod babbling;

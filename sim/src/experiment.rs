@@ -19,6 +19,9 @@ use std::time::Instant;
 pub struct RunResult {
     pub val_rmse: f64,
     pub test_rmse: f64,
+    /// With `[discovery]`: the final test RMSE of the branches' maps alone,
+    /// without the anchors (m); NaN otherwise.
+    pub test_rmse_unanchored: f64,
     pub curve_val: Vec<f64>,
     pub curve_test: Vec<f64>,
     pub prototypes: usize,
@@ -173,6 +176,18 @@ pub fn learn_branching(
         curve_test.push(stats::rmse(&test));
         tick(*curve_val.last().unwrap());
     }
+    // The same answers without the anchors: what the maps alone reach.
+    let test_plain: Vec<f64> = sc
+        .test
+        .iter()
+        .map(|g| {
+            bg.branch(bg.branch_for(g))
+                .estimate_into(g, &mut q, &mut scratch)
+                .expect("goals are validated");
+            sc.robot.fk(&q, &mut x);
+            dist(&x, g)
+        })
+        .collect();
     let goal_errors: Vec<f64> = sc
         .train
         .iter()
@@ -187,6 +202,7 @@ pub fn learn_branching(
     let r = RunResult {
         val_rmse: curve_val.last().copied().unwrap_or(f64::NAN),
         test_rmse: curve_test.last().copied().unwrap_or(f64::NAN),
+        test_rmse_unanchored: stats::rmse(&test_plain),
         curve_val,
         curve_test,
         prototypes: (0..bg.branch_count())
@@ -252,6 +268,7 @@ pub fn learn_one(
     let r = RunResult {
         val_rmse: curve_val.last().copied().unwrap_or(f64::NAN),
         test_rmse: curve_test.last().copied().unwrap_or(f64::NAN),
+        test_rmse_unanchored: f64::NAN,
         curve_val,
         curve_test,
         prototypes: gb.llm().len(),
@@ -276,6 +293,9 @@ pub struct SignalSummary {
     pub runs_val_rmse_m: Vec<f64>,
     /// Final test RMSE of every run, in run order.
     pub runs_test_rmse_m: Vec<f64>,
+    /// With `[discovery]`: the same without the anchors (the maps alone).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub runs_test_rmse_unanchored_m: Vec<f64>,
     /// Test RMSE after every epoch of every run (m), in run order.
     pub runs_curve_test_rmse_m: Vec<Vec<f64>>,
     /// Branches of every run (1 without `[discovery]`), damped goals and
@@ -395,6 +415,11 @@ pub fn run_experiment(
                 ),
                 runs_val_rmse_m: val.clone(),
                 runs_test_rmse_m: test.clone(),
+                runs_test_rmse_unanchored_m: rs
+                    .iter()
+                    .map(|r| r.test_rmse_unanchored)
+                    .filter(|v| !v.is_nan())
+                    .collect(),
                 runs_curve_test_rmse_m: rs.iter().map(|r| r.curve_test.clone()).collect(),
                 runs_branches: rs.iter().map(|r| r.branches).collect(),
                 runs_damped: rs.iter().map(|r| r.damped).collect(),
@@ -474,10 +499,11 @@ pub fn format_report(r: &Report) -> String {
     }
     if r.discovery {
         s += &format!(
-            "\n{:<22} {:>14} {:>14} {:>9} {:>7} {:>9} {:>10}\n",
+            "\n{:<22} {:>14} {:>14} {:>15} {:>9} {:>7} {:>9} {:>10}\n",
             "branch discovery",
             "worst val [mm]",
             "worst test [mm]",
+            "test, no anchor",
             "branches",
             "damped",
             "rollbacks",
@@ -489,17 +515,18 @@ pub fn format_report(r: &Report) -> String {
             let mean = |v: &[usize]| stats::mean(&v.iter().map(|&u| u as f64).collect::<Vec<_>>());
             let unreached: Vec<usize> = x.runs_unreached.iter().map(|u| u.len()).collect();
             s += &format!(
-                "{:<22} {:>14.2} {:>14.2} {:>9.1} {:>7.1} {:>9.1} {:>10.1}\n",
+                "{:<22} {:>14.2} {:>14.2} {:>15.2} {:>9.1} {:>7.1} {:>9.1} {:>10.1}\n",
                 name,
                 max(&x.runs_val_rmse_m) * 1e3,
                 max(&x.runs_test_rmse_m) * 1e3,
+                stats::mean(&x.runs_test_rmse_unanchored_m) * 1e3,
                 mean(&x.runs_branches),
                 mean(&x.runs_damped),
                 mean(&x.runs_rollbacks),
                 mean(&unreached)
             );
         }
-        s += "(means over runs; unreached: goals whose best error stayed above branches.reach_m)\n";
+        s += "(means over runs, but the worst; test, no anchor: the branches' maps alone, without the\n observed samples the IK answers are anchored on; unreached: goals whose best error\n stayed above branches.reach_m)\n";
     }
     if !r.ttests.is_empty() {
         s += "\nWelch t-tests on the final validation RMSE:\n";

@@ -81,7 +81,7 @@ pub struct ScenarioArgs {
     /// The region to reach, XMIN,XMAX,YMIN,YMAX[,ZMIN,ZMAX] (m) [default: all the arm reaches].
     #[arg(long = "box", allow_hyphen_values = true)]
     pub region: Option<String>,
-    /// Goal grid spacing (m) [default: the smallest of reach/10 · 1.25^k with at most 200 goals].
+    /// Goal grid spacing (m) [default: the smallest of reach/10 · 1.25^k with at most 200 goals inside --box; over the whole region R/10 · 1.25^k, k ≥ −4, with at most 600].
     #[arg(long)]
     pub spacing: Option<f64>,
     /// Number of test goals.

@@ -460,7 +460,8 @@ fn whole_workspace_runs_report_branches_and_unreached_goals() {
     );
     assert!(text.contains("branch discovery"), "{text}");
     let s = &r["signals"]["random"];
-    let reach_m = 0.1 * 0.099316;
+    let reach_m = 0.009932; // [discovery] reach_m of the scenario
+    let goals = r["train_goals"].as_u64().unwrap();
     for run in 0..2 {
         assert!(s["runs_branches"][run].as_u64().unwrap() >= 2, "{s}");
         let un = s["runs_unreached"][run].as_array().unwrap();
@@ -470,11 +471,15 @@ fn whole_workspace_runs_report_branches_and_unreached_goals() {
         );
         for u in un {
             let (g, e) = (u[0].as_u64().unwrap(), u[1].as_f64().unwrap());
-            assert!(g < 165 && e > reach_m, "{u}");
+            assert!(g <= goals && e > reach_m, "{u}");
         }
         assert_eq!(
             s["runs_curve_test_rmse_m"][run].as_array().unwrap().len(),
             60
         );
+        // The IK answers are anchored on observed samples; the maps alone
+        // are reported next to them.
+        let alone = s["runs_test_rmse_unanchored_m"][run].as_f64().unwrap();
+        assert!(alone.is_finite() && alone > 0.0, "{s}");
     }
 }

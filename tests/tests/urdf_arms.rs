@@ -289,8 +289,8 @@ fn babbled_learns_a_ur5e_in_lockstep_and_babblectl_serves_its_3d_task_space() {
     );
     let c = Client::new(&prefix);
     let st = c
-        .status_where(Duration::from_secs(120), |s| s.epoch >= 10)
-        .expect("no status with epoch >= 10 within 120 s");
+        .status_where(Duration::from_secs(120), |s| s.epoch >= 20)
+        .expect("no status with epoch >= 20 within 120 s");
     assert_eq!((st.dim, st.joints), (3, 6));
     // babblectl on a 3-D task space: IK to a training goal, a demo, the
     // goal list and a projected goal plot.
@@ -328,9 +328,67 @@ fn babbled_learns_a_ur5e_in_lockstep_and_babblectl_serves_its_3d_task_space() {
     );
     assert!(d.terminate().success());
     let log = std::fs::read_to_string(&log_path).unwrap();
-    let (first, tenth) = (logged_rmse(&log, 1), logged_rmse(&log, 10));
+    // Random goals (the generated default) learn more slowly at first
+    // than interest: 20 epochs (runner: 265 → 28 mm).
+    let (first, later) = (logged_rmse(&log, 1), logged_rmse(&log, 20));
     assert!(
-        tenth <= first / 5.0,
-        "validation RMSE {first} mm after epoch 1, {tenth} mm after epoch 10"
+        later <= first / 5.0,
+        "validation RMSE {first} mm after epoch 1, {later} mm after epoch 20"
     );
+}
+
+/// The default grid over a whole region (no `--box`) is the finest
+/// R/10 · 1.25^k with at most 600 goals, finer than R/10 when that leaves
+/// room (a 2-link planar arm of R = 1 m: R/10 gives ~200 goals), and the
+/// scenario selects goals at random with branch discovery.
+#[test]
+fn a_whole_region_gets_the_finest_grid_of_at_most_600_goals_and_random_goals() {
+    let dir = TempDir::new("gen-whole");
+    let out = dir.path().join("two.toml");
+    let said = ok(&sim(&[
+        "scenario",
+        "--planar",
+        "0.5,0.5",
+        "--limits",
+        "-2.5,2.5",
+        "--test",
+        "10",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    let train = count_before(&said, "training goals");
+    let spacing: f64 = said
+        .split("m grid")
+        .next()
+        .unwrap()
+        .split_whitespace()
+        .last()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(train <= 600, "{said}");
+    assert!(spacing < 0.0999, "finer than R/10: {said}");
+    // One step finer would exceed 600 goals (or it is the finest allowed).
+    let finer = dir.path().join("finer.toml");
+    let s = format!("{:.6}", spacing / 1.25);
+    let said_finer = ok(&sim(&[
+        "scenario",
+        "--planar",
+        "0.5,0.5",
+        "--limits",
+        "-2.5,2.5",
+        "--spacing",
+        &s,
+        "--test",
+        "10",
+        "--out",
+        finer.to_str().unwrap(),
+    ]));
+    assert!(
+        count_before(&said_finer, "training goals") > 600 || spacing < 0.1 / 1.25f64.powi(4) + 1e-4,
+        "{said_finer}"
+    );
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.contains("signal = \"random\""), "{text}");
+    assert!(text.contains("[discovery]"), "{text}");
 }

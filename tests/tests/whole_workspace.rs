@@ -102,6 +102,30 @@ fn planar10_60deg_whole_lockstep_opens_branches_answers_both_sides_and_reports_r
         sj["branches"].as_u64().unwrap() >= st.branches as u64,
         "{sj}"
     );
+    // The reach report per goal: `goals info` marks the same unreached
+    // goals, each with a best error above reach_m, and the goal plot
+    // draws them.
+    let info = babblectl_json(&prefix, &["goals", "info"]);
+    let rows = info["goals"].as_array().unwrap();
+    let marked: Vec<&serde_json::Value> = rows.iter().filter(|r| r["unreached"] == true).collect();
+    assert_eq!(marked.len() as u64, unreached, "{info}");
+    assert_eq!(info["unreached"].as_u64(), Some(unreached), "{info}");
+    let reach_m = 0.009932; // the scenario's [discovery] reach_m
+    for r in &marked {
+        assert!(r["error_m"].as_f64().unwrap() > reach_m, "{r}");
+    }
+    let svg = dir.path().join("goals.svg");
+    let plot = babblectl(
+        &prefix,
+        &["plot", "--out", svg.to_str().unwrap(), "--what", "goals"],
+    );
+    assert!(plot.status.success(), "{plot:?}");
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert_eq!(
+        text.contains("unreached"),
+        unreached > 0,
+        "legend of the goal plot"
+    );
     // IK on both sides of the arm (behind-left and in front-right of the
     // base), answered from whichever branch the learner picks.
     let g = goals(&prefix);
