@@ -551,7 +551,8 @@ fn write_toml(
     s.push_str("sigma = 0.05                 # rad\neta = 0.3\nkappa = 1.0\nlambda = 0.5\nwindow = 4\nsamples_per_epoch = 100\nreplay = true\n");
     // Goals at random: on arms nobody tuned, interest loses runs (the worst
     // of 20 runs 6.8–9.4× the median on ur5e, panda and the planar whole
-    // regions; random goals 1.2–1.5×, docs/results/whole-workspace.md).
+    // regions; random goals 1.2–2.2× but on planar7-60deg-whole,
+    // docs/results/whole-workspace.md).
     s.push_str("signal = \"random\"            # interest loses runs on untuned layouts (docs/scenarios.md)\n");
     if req.region.is_none() {
         // The whole reachable region: one home posture's branch does not
