@@ -3,6 +3,7 @@
 import math
 import os
 import signal
+import time
 
 import pytest
 
@@ -73,11 +74,32 @@ def test_unavailable_without_the_oarbf(planar):
     assert "OARBF" in e.value.reason
 
 
+def wait_until_stopped(pid, within=5.0):
+    """Waits until every thread of ``pid`` is in the stopped state: SIGSTOP
+    is delivered asynchronously, and a thread still running on the other
+    core could answer one more request."""
+    deadline = time.monotonic() + within
+    while time.monotonic() < deadline:
+        states = []
+        for tid in os.listdir(f"/proc/{pid}/task"):
+            try:
+                with open(f"/proc/{pid}/task/{tid}/stat") as f:
+                    # The state follows the command name, which is in parentheses.
+                    states.append(f.read().rsplit(")", 1)[1].split()[0])
+            except FileNotFoundError:
+                continue
+        if states and all(s in ("T", "t") for s in states):
+            return
+        time.sleep(0.001)
+    pytest.fail(f"process {pid} did not stop within {within} s of SIGSTOP (thread states {states})")
+
+
 def test_a_daemon_that_does_not_answer_is_a_timeout(planar):
     c = planar.client()
     c.timeout = 0.5
     os.kill(planar.proc.pid, signal.SIGSTOP)
     try:
+        wait_until_stopped(planar.proc.pid)
         with pytest.raises(babble.Timeout) as e:
             c.ik([0.3, 0.4])
         assert planar.prefix in e.value.reason
