@@ -8,8 +8,9 @@
 #   RUNS=10 X_RUNS=10 bench/vs_explauto.sh planar10-60deg-whole
 #
 # RUNS: babble runs per signal (interest, random); X_RUNS: explauto runs of
-# its nearest-neighbour model with random goals; X_SLOW_RUNS: runs with its
-# discretized-progress and SAGG-RIAC interest models (slower).
+# its nearest-neighbour model with random goals; X_PROGRESS_RUNS and
+# X_SAGG_RUNS: runs with its discretized-progress and SAGG-RIAC interest
+# models (slower; both default to X_SLOW_RUNS).
 # Results: bench/results/vs_explauto-<layout>.{babble.json,explauto.jsonl},
 # the table on stdout and in bench/results/vs_explauto.txt.
 set -euo pipefail
@@ -17,6 +18,8 @@ cd "$(dirname "$0")/.."
 RUNS=${RUNS:-10}
 X_RUNS=${X_RUNS:-3}
 X_SLOW_RUNS=${X_SLOW_RUNS:-1}
+X_PROGRESS_RUNS=${X_PROGRESS_RUNS:-$X_SLOW_RUNS}
+X_SAGG_RUNS=${X_SAGG_RUNS:-$X_SLOW_RUNS}
 BUDGETS=10000,20000,50000
 layouts=("$@")
 [ ${#layouts[@]} -gt 0 ] || layouts=(planar10-60deg-whole planar7-60deg-whole ur5e-whole panda-whole gen3-whole)
@@ -41,7 +44,9 @@ for l in "${layouts[@]}"; do
   MPLBACKEND=Agg "$venv/bin/python" bench/vs_explauto.py --scenario "$sc" --babble-sim $sim \
     --budgets $BUDGETS --runs "$X_RUNS" --models random > "$out"
   MPLBACKEND=Agg "$venv/bin/python" bench/vs_explauto.py --scenario "$sc" --babble-sim $sim \
-    --budgets $BUDGETS --runs "$X_SLOW_RUNS" --models progress,sagg-riac >> "$out"
+    --budgets $BUDGETS --runs "$X_PROGRESS_RUNS" --models progress >> "$out"
+  MPLBACKEND=Agg "$venv/bin/python" bench/vs_explauto.py --scenario "$sc" --babble-sim $sim \
+    --budgets $BUDGETS --runs "$X_SAGG_RUNS" --models sagg-riac >> "$out"
 done
 python3 bench/vs_explauto_table.py "${layouts[@]}" | tee bench/results/vs_explauto.txt
 "$venv/bin/python" bench/vs_explauto_plot.py "${layouts[@]}"

@@ -321,10 +321,9 @@ fn ik(model: &Model, v: Valid, s: &mut Scratches) -> KinematicsAnswer {
         None => {
             let b = branch.map_or_else(
                 || {
-                    model
-                        .chooser
-                        .as_ref()
-                        .map_or(model.active, |c| c.branch_for(x))
+                    model.chooser.as_ref().map_or(model.active, |c| {
+                        c.branch_for(x, model.anchors.as_ref().map(|(_, a)| &**a))
+                    })
                 },
                 |b| b as usize,
             );

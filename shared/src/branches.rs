@@ -202,18 +202,36 @@ pub struct BranchChooser {
 }
 
 impl BranchChooser {
-    /// As [`BranchingGb::branch_for`]; allocates nothing.
-    pub fn branch_for(&self, x: &[f64]) -> usize {
-        pick_branch(&self.goals, self.err.len(), |k, i| self.err[k][i], x)
+    /// As [`BranchingGb::branch_for`] with these `anchors` (None: every
+    /// branch is scored by its error nearby alone, as for the maps without
+    /// anchors); allocates nothing.
+    pub fn branch_for(&self, x: &[f64], anchors: Option<&Anchors>) -> usize {
+        pick_branch(
+            &self.goals,
+            self.err.len(),
+            |k, i| self.err[k][i],
+            |k| anchors.and_then(|a| a.nearest(x, k as u16)).map(|r| r.2),
+            x,
+        )
     }
 }
 
-/// The branch with the smallest inverse-distance weighted error over the
-/// 3 goals nearest to `x` (m); `err(k, i)` is branch k's error on goal i.
+/// The branch whose answer for `x` (m) is expected closest: the smallest
+/// score e_k + d_k, both in metres. e_k is branch k's inverse-distance
+/// weighted validation error over the 3 goals nearest to `x` (`err(k, i)`
+/// is its error on goal i); d_k is how far its answer is extrapolated from
+/// where it is known: the distance from `x` to k's anchor
+/// ([`crate::anchors`]; `anchor(k)`) or to the nearest goal, whichever is
+/// nearer (the goal without an anchor). An anchored answer is exact at the
+/// anchor and the map is trained on the goals; either way the error grows
+/// with the distance, so between the goals a branch that observed the arm
+/// near `x` is preferred over one whose error nearby is as low but that
+/// never went there, and at a goal the errors alone decide.
 fn pick_branch(
     goals: &[Vec<f64>],
     branches: usize,
     err: impl Fn(usize, usize) -> f64,
+    anchor: impl Fn(usize) -> Option<f64>,
     x: &[f64],
 ) -> usize {
     if branches <= 1 {
@@ -228,16 +246,40 @@ fn pick_branch(
             near.sort_by(|a, b| a.0.total_cmp(&b.0));
         }
     }
-    let mut best = (0, f64::INFINITY);
-    for k in 0..branches {
+    let d_goal = if near[0].0.is_finite() {
+        near[0].0
+    } else {
+        0.0
+    };
+    let e = |k: usize| {
         let (mut s, mut w) = (0.0, 0.0);
         for &(d, i) in near.iter().filter(|n| n.0.is_finite()) {
             let wi = 1.0 / (d + 1e-6);
             s += wi * err(k, i);
             w += wi;
         }
-        let score = if w > 0.0 { s / w } else { f64::INFINITY };
-        if score < best.1 {
+        if w > 0.0 {
+            s / w
+        } else {
+            f64::INFINITY
+        }
+    };
+    // The branch with the smallest error nearby is scored first; a branch
+    // whose error alone is no better than the best score cannot win, so
+    // its anchor is not looked up.
+    let first = (0..branches)
+        .map(|k| (k, e(k)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map_or(0, |(k, _)| k);
+    let reach = |k: usize| anchor(k).map_or(d_goal, |d| d.min(d_goal));
+    let mut best = (first, e(first) + reach(first));
+    for k in (0..branches).filter(|&k| k != first) {
+        let ek = e(k);
+        if ek > best.1 || (ek == best.1 && k > best.0) {
+            continue;
+        }
+        let score = ek + reach(k);
+        if score < best.1 || (score == best.1 && k < best.0) {
             best = (k, score);
         }
     }
@@ -726,12 +768,15 @@ impl BranchingGb {
     }
 
     /// The branch that answers IK for `x` (m): the smallest recorded error
-    /// over the goals nearest to x, weighted by inverse distance.
+    /// over the goals nearest to x, weighted by inverse distance, plus the
+    /// distance from x to the branch's anchor or to the nearest goal,
+    /// whichever is nearer.
     pub fn branch_for(&self, x: &[f64]) -> usize {
         pick_branch(
             &self.goals,
             self.branches.len(),
             |k, i| self.branches[k].err[i],
+            |k| self.anchors.nearest(x, k as u16).map(|r| r.2),
             x,
         )
     }
@@ -985,7 +1030,7 @@ mod tests {
             bg.estimate_into(x, &mut q, &mut s).unwrap();
             assert!(q.iter().zip(LIM).all(|(v, [lo, hi])| *v >= lo && *v <= hi));
             anchored.push(dist(&fk(&q), x));
-            bg.branch(bg.branch_for(x))
+            bg.branch(bg.chooser().branch_for(x, None))
                 .estimate_into(x, &mut q, &mut s)
                 .unwrap();
             alone.push(dist(&fk(&q), x));
@@ -997,6 +1042,78 @@ mod tests {
             ma < 0.5 * mb && a <= b,
             "median anchored {ma:.4} m, maps alone {mb:.4} m; RMSE {a:.4} m, {b:.4} m"
         );
+    }
+
+    #[test]
+    fn the_answering_branch_is_near_its_anchor_when_errors_nearby_are_alike() {
+        let goals = vec![vec![0.0, 0.0], vec![1.0, 0.0], vec![0.0, 1.0]];
+        // Branch 0 is 2 mm better on the goals nearby; x is 0.4 m from
+        // the nearest goal.
+        let err = |k: usize, _: usize| if k == 0 { 0.010 } else { 0.012 };
+        let x = [0.4, 0.4];
+        assert_eq!(pick_branch(&goals, 2, err, |_| None, &x), 0);
+        // Branch 1 observed the arm 5 mm from x, branch 0 not within its
+        // anchor cells: 0.012 + 0.005 beats 0.010 + 0.4 (the goal distance).
+        let near1 = |k: usize| (k == 1).then_some(0.005);
+        assert_eq!(pick_branch(&goals, 2, err, near1, &x), 1);
+        // At a goal (distance 0) the errors alone decide.
+        assert_eq!(pick_branch(&goals, 2, err, near1, &[1.0, 0.0]), 0);
+        // Both have an anchor: the errors plus the anchor distances decide.
+        assert_eq!(
+            pick_branch(&goals, 2, err, |k| Some([0.001, 0.004][k]), &x),
+            0
+        );
+        assert_eq!(
+            pick_branch(&goals, 2, err, |k| Some([0.004, 0.0001][k]), &x),
+            1
+        );
+        // One branch: no choice; no goals: branch 0.
+        assert_eq!(pick_branch(&goals, 1, err, near1, &x), 0);
+        assert_eq!(pick_branch(&[], 2, err, |_| None, &x), 0);
+    }
+
+    #[test]
+    fn skipping_branches_that_cannot_win_picks_what_scoring_all_picks() {
+        let mut rng = Rng::derive(5, &[2]);
+        let goals: Vec<Vec<f64>> = (0..20)
+            .map(|_| vec![rng.uniform(), rng.uniform()])
+            .collect();
+        for _ in 0..2000 {
+            let nb = 1 + (rng.uniform() * 8.0) as usize;
+            // Coarse values, so that ties occur.
+            let err: Vec<Vec<f64>> = (0..nb)
+                .map(|_| {
+                    (0..20)
+                        .map(|_| (rng.uniform() * 4.0).floor() * 0.01)
+                        .collect()
+                })
+                .collect();
+            let anchor: Vec<Option<f64>> = (0..nb)
+                .map(|_| (rng.uniform() < 0.6).then(|| (rng.uniform() * 3.0).floor() * 0.01))
+                .collect();
+            let x = [rng.uniform(), rng.uniform()];
+            let got = pick_branch(&goals, nb, |k, i| err[k][i], |k| anchor[k], &x);
+            // Every branch scored, the first of equal scores kept.
+            let mut near: Vec<(f64, usize)> = goals
+                .iter()
+                .enumerate()
+                .map(|(i, g)| (dist(g, &x), i))
+                .collect();
+            near.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let mut want = (0, f64::INFINITY);
+            for k in 0..nb {
+                let (mut s, mut w) = (0.0, 0.0);
+                for &(d, i) in &near[..3] {
+                    s += err[k][i] / (d + 1e-6);
+                    w += 1.0 / (d + 1e-6);
+                }
+                let score = s / w + anchor[k].map_or(near[0].0, |d| d.min(near[0].0));
+                if score < want.1 {
+                    want = (k, score);
+                }
+            }
+            assert_eq!(if nb == 1 { 0 } else { want.0 }, got);
+        }
     }
 
     #[test]

@@ -8,7 +8,7 @@
 //!     ├──────────────────────────────────────────◀─┤ epoch cap reached → join, give up
 //!     │                                            │ error on G_train > intrinsic level
 //!     │                                            ▼   → new goals join G_train
-//!     └──── recovered, nothing novel ──── Recovering (intrinsic on all of G)
+//!     └──────── nothing novel ─────────── Recovering (intrinsic on all of G)
 //!                                            │ recovered, goals still novel
 //!                                            └──────────▶ Extrinsic again
 //! ```
@@ -229,7 +229,7 @@ impl fmt::Display for StrategyEvent {
             ExtrinsicAbandoned { epoch, epochs, still_novel } => write!(f, "epoch {epoch}: extrinsic episode stopped after {epochs} epochs (max_epochs) with goals {still_novel:?} still novel; back to intrinsic"),
             SwitchedBack { epoch, train_rmse_m, baseline_rmse_m, joined } => write!(f, "epoch {epoch}: switched back to intrinsic: G_train RMSE {:.2} mm > intrinsic level {:.2} mm; goals {joined:?} joined G_train", train_rmse_m * 1e3, baseline_rmse_m * 1e3),
             ExtrinsicResumed { epoch, novel, auxiliary } => write!(f, "epoch {epoch}: G_train recovered, goals {novel:?} still novel: extrinsic phase resumed (auxiliary {auxiliary:?})"),
-            RecoveryCompleted { epoch, epochs } => write!(f, "epoch {epoch}: G_train recovered and no goal is novel; episode over after {epochs} epochs"),
+            RecoveryCompleted { epoch, epochs } => write!(f, "epoch {epoch}: no goal is novel any more; episode over after {epochs} epochs"),
         }
     }
 }
@@ -623,8 +623,11 @@ impl Strategy {
             Mode::Recovering(ep) => {
                 let epochs = epoch - ep.started_epoch;
                 let on_base = self.rmse_on(&ep.baseline);
-                if on_base <= ep.baseline_rmse_m || epochs >= self.params.max_epochs {
-                    let novel = self.novel_now(ep.e_thr_m);
+                let novel = self.novel_now(ep.e_thr_m);
+                if novel.is_empty()
+                    || on_base <= ep.baseline_rmse_m
+                    || epochs >= self.params.max_epochs
+                {
                     if novel.is_empty() {
                         self.events
                             .push(StrategyEvent::RecoveryCompleted { epoch, epochs });

@@ -177,11 +177,12 @@ pub fn learn_branching(
         tick(*curve_val.last().unwrap());
     }
     // The same answers without the anchors: what the maps alone reach.
+    let chooser = bg.chooser();
     let test_plain: Vec<f64> = sc
         .test
         .iter()
         .map(|g| {
-            bg.branch(bg.branch_for(g))
+            bg.branch(chooser.branch_for(g, None))
                 .estimate_into(g, &mut q, &mut scratch)
                 .expect("goals are validated");
             sc.robot.fk(&q, &mut x);

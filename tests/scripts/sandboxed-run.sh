@@ -29,7 +29,7 @@ trap 'rm -rf "$scratch"' EXIT
 # Writable from inside: the results directory is bound into the state dir.
 chmod 0777 "$out"
 
-exec unshare -m bash -euo pipefail -c '
+unshare -m bash -euo pipefail -c '
 stage="$1" prefix="$2" out="$3" scratch="$4"
 mount --make-rprivate /
 uid=65534
@@ -60,10 +60,17 @@ as_user=(setpriv --reuid=$uid --regid=$uid --clear-groups
 bin="$stage/usr/local/bin"
 conf="$stage/etc/babble/babbled.toml"
 "${as_user[@]}" "$bin/babbled" --config "$conf" --check-config > /var/lib/babble/check.txt
-"${as_user[@]}" "$bin/babble-sim" serve --config "$conf" --prefix "$prefix" --lockstep \
+# Whatever ends this script, no child outlives it (a child holding the
+# output pipes would leave the test waiting instead of failing).
+sim= daemon=
+trap '\''kill -KILL -- ${sim:+-$sim} ${daemon:+-$daemon} 2>/dev/null || true'\'' EXIT
+# 4 lockstep epochs take seconds; a program still running after 150 s is
+# killed. Each timeout leads its own process group (the program included)
+# and passes SIGTERM on to the program.
+timeout -s KILL 150 "${as_user[@]}" "$bin/babble-sim" serve --config "$conf" --prefix "$prefix" --lockstep \
   2> /var/lib/babble/sim.log &
 sim=$!
-"${as_user[@]}" "$bin/babbled" --config "$conf" --prefix "$prefix" --lockstep --max-epochs 4 \
+timeout -s KILL 150 "${as_user[@]}" "$bin/babbled" --config "$conf" --prefix "$prefix" --lockstep --max-epochs 4 \
   --status-out /var/lib/babble/final-status.json 2> /var/lib/babble/daemon.log &
 daemon=$!
 ok=0
@@ -80,8 +87,8 @@ if "$bin/babblectl" --prefix "$prefix" --json status > /dev/null 2> /var/lib/bab
 else
   echo $? > /var/lib/babble/root-refused
 fi
-wait $daemon; echo $? > /var/lib/babble/daemon-rc
+rc=0; wait $daemon || rc=$?; echo $rc > /var/lib/babble/daemon-rc
 kill -TERM $sim
-wait $sim; echo $? > /var/lib/babble/sim-rc
+rc=0; wait $sim || rc=$?; echo $rc > /var/lib/babble/sim-rc
 ls -la /var/lib/babble > /var/lib/babble/state-listing.txt
 ' sandbox "$stage" "$prefix" "$out" "$scratch"

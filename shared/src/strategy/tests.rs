@@ -185,6 +185,30 @@ fn deterioration_switches_back_and_recovery_resumes_or_ends() {
 }
 
 #[test]
+fn recovery_ends_the_episode_once_nothing_is_novel_even_before_g_train_recovers() {
+    let (mut s, mut pos) = setup(true);
+    demo(&mut s, &mut pos, &[0.95, 0.0], 0.2, 2);
+    let mut bad: Vec<f64> = vec![0.02; 8];
+    bad.push(0.1);
+    s.end_epoch(&pos, &bad, 3);
+    assert!(matches!(s.mode(), Mode::Recovering(_)));
+    s.take_events();
+    // G_train (8 mm) is still above its level (5 mm) but below E_thr
+    // (11.5 mm), and goal 8 is no longer novel.
+    let mut still: Vec<f64> = vec![0.008; 8];
+    still.push(0.001);
+    s.end_epoch(&pos, &still, 4);
+    assert_eq!(s.mode(), &Mode::Intrinsic);
+    assert!(matches!(
+        s.take_events()[..],
+        [StrategyEvent::RecoveryCompleted {
+            epoch: 4,
+            epochs: 2
+        }]
+    ));
+}
+
+#[test]
 fn episode_cap_gives_up_on_unreachable_goals() {
     let (mut s, mut pos) = setup(true);
     demo(&mut s, &mut pos, &[0.95, 0.0], 0.2, 2);
