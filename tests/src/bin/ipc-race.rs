@@ -1,13 +1,15 @@
 //! The two sides of tests/tests/ipc_cleanup_race.rs, as separate processes
 //! (the removers judge by pid, so the sides must have their own).
 //!
-//! - `ipc-race create PREFIX SECONDS`: for SECONDS, over and over, creates a
+//! - `ipc-race create PREFIX SECONDS`: for SECONDS (longer, up to 3 ×, until
+//!   it has done `MIN_ITERATIONS`), over and over, creates a
 //!   node, babble's three kinds of service (publish-subscribe,
 //!   request-response, event) on PREFIX with babble's QoS and a port of
 //!   every kind, and passes one message through each; also does so through
 //!   a set made at the start and kept. Any failure is printed and ends it
 //!   with status 1. Prints `iterations N`.
-//! - `ipc-race clean PREFIX SECONDS SEED`: for SECONDS, keeps starting
+//! - `ipc-race clean PREFIX SECONDS SEED`: for SECONDS (longer, up to 3 ×,
+//!   until it has done `MIN_PASSES` and `MIN_KILLS`), keeps starting
 //!   `ipc-race create PREFIX` children and killing them with SIGKILL at
 //!   random moments (so there is always something half-created to remove),
 //!   and in between runs every remover babble has: the node creation's
@@ -127,13 +129,27 @@ fn exchange(s: &Senders, r: &Receivers, v: u64) -> Result<(), String> {
 /// kind, one message through them; one from fresh senders on the kept
 /// services to the kept receivers (new ports open the kept ones' files by
 /// name); one through the kept ports.
+/// The least work each side does (tests/tests/ipc_cleanup_race.rs asserts
+/// it): past SECONDS a side goes on until it has done this much, for at
+/// most 2 × SECONDS more, so that a slow machine still exercises the race.
+pub const MIN_ITERATIONS: u64 = 1000;
+pub const MIN_PASSES: u64 = 1000;
+pub const MIN_KILLS: u64 = 100;
+
+/// Whether a side goes on: before `end`, or short of its minimum and
+/// before `end` + 2 × `secs`.
+fn going(end: Instant, secs: f64, short: bool) -> bool {
+    let now = Instant::now();
+    now < end || (short && now < end + Duration::from_secs_f64(2.0 * secs))
+}
+
 fn create(prefix: &str, secs: f64) -> Result<u64, String> {
     let node = services::node::<ipc::Service>("race-creator")?;
     let kept_services = open(&node, prefix, "kept/")?;
     let (kept_s, kept_r) = (senders(&kept_services)?, receivers(&kept_services)?);
     let end = Instant::now() + Duration::from_secs_f64(secs);
     let mut n = 0u64;
-    while Instant::now() < end {
+    while going(end, secs, n < MIN_ITERATIONS) {
         let at = |what: &str| {
             let what = what.to_string();
             move |e: String| format!("iteration {n}, {what}: {e}")
@@ -160,7 +176,7 @@ fn clean(prefix: &str, secs: f64, seed: u64) -> Result<(u64, u64, usize), String
     let end = Instant::now() + Duration::from_secs_f64(secs);
     let (mut passes, mut kills, mut removed) = (0u64, 0u64, 0usize);
     let mut child: Option<(std::process::Child, Instant)> = None;
-    while Instant::now() < end {
+    while going(end, secs, passes < MIN_PASSES || kills < MIN_KILLS) {
         if child
             .as_ref()
             .is_none_or(|(_, kill_at)| Instant::now() >= *kill_at)
