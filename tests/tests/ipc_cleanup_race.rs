@@ -69,4 +69,19 @@ fn a_cleaner_on_another_prefix_never_removes_a_live_creators_services() {
     assert!(iterations >= 1000, "only {iterations} creations");
     assert!(passes >= 1000, "only {passes} cleaner passes");
     assert!(kills >= 100, "only {kills} creators killed");
+    // Nothing of either prefix is left: the creator removes its own, the
+    // cleaner's last pass what its last killed child left.
+    let g = &iceoryx2::config::Config::global_config().global;
+    let dir = std::path::PathBuf::from(g.root_path().to_string()).join("services");
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter(|e| {
+            std::fs::read_to_string(e.path())
+                .is_ok_and(|t| t.contains(&format!("\"{a}/")) || t.contains(&format!("\"{b}/")))
+        })
+        .map(|e| e.path())
+        .collect();
+    assert!(left.is_empty(), "services left behind: {left:?}");
 }

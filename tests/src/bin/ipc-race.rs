@@ -194,26 +194,7 @@ fn clean(prefix: &str, secs: f64, seed: u64) -> Result<(u64, u64, usize), String
                 .map_err(|e| e.to_string())?;
             child = Some((c, Instant::now() + Duration::from_millis(rng.below(40))));
         }
-        // The node creation runs iceoryx2's dead-node clean-up and
-        // node_leftovers (services::node).
-        let node = services::node::<ipc::Service>("race-cleaner")?;
-        let u = repair::remove_unfinished_shared_memory(node.config(), false);
-        removed += u.removed.len();
-        let _ = repair::cleanup_dead_nodes(&node);
-        for (s, pattern) in SERVICES.iter().zip([
-            MessagingPattern::PublishSubscribe,
-            MessagingPattern::RequestResponse,
-            MessagingPattern::Event,
-        ]) {
-            let n = services::name(prefix, s)?;
-            if let Ok(r) = repair::repair(&node, &n, pattern) {
-                removed += usize::from(!matches!(
-                    r,
-                    repair::Repair::Nothing | repair::Repair::InUse { .. }
-                ));
-            }
-        }
-        removed += node_leftovers::remove_and_log(&node);
+        removed += remove_all(prefix)?;
         passes += 1;
     }
     if let Some((mut c, _)) = child {
@@ -221,7 +202,47 @@ fn clean(prefix: &str, secs: f64, seed: u64) -> Result<(u64, u64, usize), String
         let _ = c.wait();
         kills += 1;
     }
+    // The last child was killed after the last pass: clean up after it too,
+    // so that the test leaves nothing behind.
+    removed += remove_all(prefix)?;
     Ok((passes, kills, removed))
+}
+
+/// One pass of every remover over PREFIX's services; the count removed.
+fn remove_all(prefix: &str) -> Result<usize, String> {
+    let mut removed = 0;
+    // The node creation runs iceoryx2's dead-node clean-up and
+    // node_leftovers (services::node).
+    let node = services::node::<ipc::Service>("race-cleaner")?;
+    let u = repair::remove_unfinished_shared_memory(node.config(), false);
+    removed += u.removed.len();
+    let _ = repair::cleanup_dead_nodes(&node);
+    // The fresh services and the kept set (`open`'s `under`).
+    for under in ["", "kept/"] {
+        for (s, pattern) in SERVICES.iter().zip([
+            MessagingPattern::PublishSubscribe,
+            MessagingPattern::RequestResponse,
+            MessagingPattern::Event,
+        ]) {
+            // A data service and its companion event service (`NAME/event`;
+            // an event service is only that).
+            let s = format!("{under}{s}");
+            let mut names = vec![(services::event_name(prefix, &s)?, MessagingPattern::Event)];
+            if pattern != MessagingPattern::Event {
+                names.push((services::name(prefix, &s)?, pattern));
+            }
+            for (n, pattern) in names {
+                if let Ok(r) = repair::repair(&node, &n, pattern) {
+                    removed += usize::from(!matches!(
+                        r,
+                        repair::Repair::Nothing | repair::Repair::InUse { .. }
+                    ));
+                }
+            }
+        }
+    }
+    removed += node_leftovers::remove_and_log(&node);
+    Ok(removed)
 }
 
 fn main() {
