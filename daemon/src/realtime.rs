@@ -114,6 +114,19 @@ struct Trajectory {
     mode: u32,
 }
 
+/// The share of the joint velocity limits a trajectory is planned for: its
+/// peak velocity is `PLAN_VELOCITY_SHARE · v_max`. The rest is headroom for
+/// timing jitter. A set-point is computed at the moment it is sent, so when
+/// a cycle runs late its step covers more than one period. The robot side
+/// also compares successive set-points on its own clock (the Baxter
+/// adapter's velocity guard). Planned at the full limit, a cycle a
+/// millisecond or two late on a loaded machine already tripped that guard.
+/// The per-set-point clamp (`safety::clamp_step`) stays at the full limit.
+pub const PLAN_VELOCITY_SHARE: f64 = 0.75;
+
+/// Plans the quintic from `from` to `to` (rad). Its duration T (s) is the
+/// longest over the joints of 1.875·|Δq_j| / (PLAN_VELOCITY_SHARE·v_j): the
+/// quintic's peak velocity is 1.875·Δq/T. `v`: velocity limits (rad/s);
 /// `min_ns`: the shortest motion (scenario `robot.motion_time_s`).
 fn plan(from: &[f64], to: &Target, v: &[f64], now: u64, period_ns: u64, min_ns: u64) -> Trajectory {
     let n = from.len();
@@ -122,7 +135,7 @@ fn plan(from: &[f64], to: &Target, v: &[f64], now: u64, period_ns: u64, min_ns: 
     q0[..n].copy_from_slice(from);
     q1[..n].copy_from_slice(to.q.as_slice());
     let t = (0..n)
-        .map(|j| 1.875 * (q1[j] - q0[j]).abs() / v[j])
+        .map(|j| 1.875 * (q1[j] - q0[j]).abs() / (PLAN_VELOCITY_SHARE * v[j]))
         .fold(0.0, f64::max);
     Trajectory {
         q0,
@@ -497,7 +510,8 @@ mod tests {
     #[test]
     fn a_plan_respects_velocity_limits_and_the_shortest_motion_time() {
         let ms = 1_000_000u64;
-        // 0.3 rad at 1 rad/s: quintic peak velocity 1.875 x mean -> 0.5625 s.
+        // 0.3 rad at 1 rad/s, planned for 0.75 rad/s: quintic peak velocity
+        // 1.875 x mean -> 1.875 * 0.3 / 0.75 = 0.75 s.
         let t = plan(
             &[0.0, 0.0],
             &target(&[0.3, -0.1]),
@@ -506,17 +520,17 @@ mod tests {
             10 * ms,
             0,
         );
-        assert_eq!(t.duration_ns, 562_500_000);
-        // The peak set-point step stays within v * period.
+        assert_eq!(t.duration_ns, 750_000_000);
+        // The peak set-point step stays within 0.75 * v * period.
         let mut prev = 0.0f64;
         let mut max_step = 0.0f64;
-        for k in 1..=57 {
+        for k in 1..=76 {
             let s = quintic((k * 10 * ms) as f64 / t.duration_ns as f64);
             let q = 0.3 * s;
             max_step = max_step.max(q - prev);
             prev = q;
         }
-        assert!(max_step <= 1.0 * 0.010 + 1e-12, "{max_step}");
+        assert!(max_step <= 0.75 * 1.0 * 0.010 + 1e-12, "{max_step}");
         // A 3 s motion time (thesis Baxter) stretches short moves only.
         let t = plan(
             &[0.0, 0.0],
@@ -528,7 +542,7 @@ mod tests {
         );
         assert_eq!(t.duration_ns, 3000 * ms);
         let t = plan(&[0.0], &target(&[3.0]), &[1.0], 0, 10 * ms, 3000 * ms);
-        assert_eq!(t.duration_ns, 5_625_000_000);
+        assert_eq!(t.duration_ns, 7_500_000_000);
         // Never shorter than one period.
         let t = plan(&[0.0], &target(&[0.0]), &[1.0], 0, 10 * ms, 0);
         assert_eq!(t.duration_ns, 10 * ms);
