@@ -13,6 +13,7 @@ use anyhow::{anyhow, Result};
 use arc_swap::ArcSwap;
 use babble::anchors::Anchors;
 use babble::branches::BranchChooser;
+use babble::forward_check::{Checked, ForwardCheck};
 use babble::llm::{Llm, Scratch};
 use babble::oarbf::{Oarbf, Query, QueryParams};
 use babble_protocol::services::{self, ANSWER, CONTROL, DEMO, FK, IK, QUERY};
@@ -51,7 +52,9 @@ pub struct Model {
     /// With branch discovery: the observed samples LLM answers are
     /// anchored on (`babble::anchors`), copied once per epoch, and the
     /// learner's epoch when copied.
-    pub anchors: Option<(u64, Arc<Anchors>)>,
+    /// With the anchors' index for the forward check of the default
+    /// answer (`babble::forward_check`).
+    pub anchors: Option<(u64, Arc<Anchors>, Arc<ForwardCheck>)>,
     pub query: QueryParams,
     pub joint_limits: Vec<[f64; 2]>,
     /// The robot's latest measured posture (rad) and observed position
@@ -89,8 +92,12 @@ impl Model {
             Learner::Branching(b) => {
                 chooser = Some(Arc::new(b.chooser()));
                 anchors = match prev.and_then(|p| p.anchors.as_ref()) {
-                    Some((e, a)) if *e == b.epoch() => Some((*e, a.clone())),
-                    _ => Some((b.epoch(), Arc::new(b.anchors().clone()))),
+                    Some((e, a, c)) if *e == b.epoch() => Some((*e, a.clone(), c.clone())),
+                    _ => Some((
+                        b.epoch(),
+                        Arc::new(b.anchors().clone()),
+                        Arc::new(b.forward_check()),
+                    )),
                 };
                 let branches = (0..b.branch_count())
                     .map(|k| {
@@ -322,7 +329,7 @@ fn ik(model: &Model, v: Valid, s: &mut Scratches) -> KinematicsAnswer {
             let b = branch.map_or_else(
                 || {
                     model.chooser.as_ref().map_or(model.active, |c| {
-                        c.branch_for(x, model.anchors.as_ref().map(|(_, a)| &**a))
+                        c.branch_for(x, model.anchors.as_ref().map(|(_, a, _)| &**a))
                     })
                 },
                 |b| b as usize,
@@ -335,7 +342,8 @@ fn ik(model: &Model, v: Valid, s: &mut Scratches) -> KinematicsAnswer {
                 return kin_answer(answer::REJECTED, "target has the wrong dimension");
             }
             // Anchored on the branch's sample observed nearest to x.
-            if let Some((_, anchors)) = &model.anchors {
+            a.branch = b as u32;
+            if let Some((_, anchors, check)) = &model.anchors {
                 if let Some((xa, qa, _)) = anchors.nearest(x, b as u16) {
                     if model.branches[b]
                         .llm
@@ -345,11 +353,28 @@ fn ik(model: &Model, v: Valid, s: &mut Scratches) -> KinematicsAnswer {
                         babble::anchors::shift(&mut s.q[..m], qa, &s.start[..m]);
                     }
                 }
+                // The default answer is checked against the observed
+                // samples; a branch asked for by name is answered as is.
+                if branch.is_none() {
+                    babble::babbling::clamp_to_limits(&mut s.q[..m], &model.joint_limits);
+                    if let Checked::Observed {
+                        branch: ob,
+                        distance_m,
+                        predicted_m,
+                    } = check.check(anchors, x, &mut s.q[..m])
+                    {
+                        a.branch = ob as u32;
+                        a.reason = Text::new(&format!(
+                            "answered with the posture observed nearest to the target ({:.1} mm away): branch {b}'s answer was predicted to land {:.1} mm away",
+                            distance_m * 1e3,
+                            predicted_m * 1e3
+                        ));
+                    }
+                }
             }
             a.iterations = 1;
             a.converged = 1;
             a.solver = solver::LLM;
-            a.branch = b as u32;
         }
         Some(net) => {
             let n = x.len();

@@ -95,6 +95,21 @@ impl Anchors {
         }
     }
 
+    /// Every record: (x (m), q (rad), branch).
+    pub fn iter(&self) -> impl Iterator<Item = (&[f64], &[f64], u16)> + '_ {
+        let (n, s) = (self.n, self.stride());
+        self.records
+            .chunks_exact(s)
+            .map(move |r| (&r[..n], &r[n..s - 1], r[s - 1] as u16))
+    }
+
+    /// Record `i` (< [`len`](Self::len)) as (x (m), q (rad), branch).
+    pub fn record(&self, i: usize) -> (&[f64], &[f64], u16) {
+        let (n, s) = (self.n, self.stride());
+        let r = &self.records[i * s..(i + 1) * s];
+        (&r[..n], &r[n..s - 1], r[s - 1] as u16)
+    }
+
     /// Records that command `q` (rad) of `branch` was observed at `x` (m);
     /// it replaces the cell's earlier sample of that branch. Non-finite
     /// input and wrong dimensions are ignored; a record beyond `capacity`

@@ -802,6 +802,29 @@ impl BranchingGb {
         self.anchored_into(self.branch_for(x), x, out, s)
     }
 
+    /// The index [`answer_into`](Self::answer_into) checks answers with,
+    /// for the anchors as they are now (allocates).
+    pub fn forward_check(&self) -> crate::forward_check::ForwardCheck {
+        crate::forward_check::ForwardCheck::new(&self.anchors)
+    }
+
+    /// The default IK answer for `x` (rad, within the limits): the anchored
+    /// map answer of [`estimate_into`](Self::estimate_into), checked
+    /// against the observed samples ([`crate::forward_check`]; `fc` from
+    /// [`forward_check`](Self::forward_check) since the last sample): the
+    /// posture of the sample observed nearest to x when the map's answer
+    /// is predicted to land farther away.
+    pub fn answer_into(
+        &self,
+        fc: &crate::forward_check::ForwardCheck,
+        x: &[f64],
+        out: &mut [f64],
+        s: &mut Scratch,
+    ) -> Result<crate::forward_check::Checked, LlmError> {
+        self.estimate_into(x, out, s)?;
+        Ok(fc.check(&self.anchors, x, out))
+    }
+
     /// Branch `b`'s answer for `x` (rad, clamped), anchored
     /// ([`crate::anchors`]): q_a + g_b(x) − g_b(x_a) with b's sample
     /// (x_a, q_a) observed nearest to x, within two anchor cells; g_b(x)

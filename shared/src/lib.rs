@@ -27,6 +27,7 @@ pub mod associative;
 pub mod babbling;
 pub mod branches;
 pub mod extrinsic;
+pub mod forward_check;
 pub mod frame;
 pub mod grid;
 pub mod interest;

@@ -167,10 +167,17 @@ pub fn learn_branching(
             .iter()
             .map(|g| err_of(&bg, g, &mut x, &mut q, &mut scratch))
             .collect();
+        // Test: the default answer (checked against the observed samples).
+        let fc = bg.forward_check();
         let test: Vec<f64> = sc
             .test
             .iter()
-            .map(|g| err_of(&bg, g, &mut x, &mut q, &mut scratch))
+            .map(|g| {
+                bg.answer_into(&fc, g, &mut q, &mut scratch)
+                    .expect("goals are validated");
+                sc.robot.fk(&q, &mut x);
+                dist(&x, g)
+            })
             .collect();
         curve_val.push(stats::rmse(&val));
         curve_test.push(stats::rmse(&test));
