@@ -23,7 +23,8 @@
 //! otherwise.
 //!
 //! Units: metres (x), radians (q; metres for prismatic joints, so the joint
-//! space metric mixes them as the joint vector does). Nothing allocates.
+//! space metric mixes them as the joint vector does). A check allocates
+//! nothing; building its index ([`ForwardCheck::new`]) does.
 
 use crate::anchors::Anchors;
 use crate::stats::distance as dist;
@@ -70,19 +71,18 @@ pub struct ForwardCheck {
     jx: usize,
 }
 
-fn widest(anchors: &Anchors, dim: usize, of: impl Fn(usize) -> f64) -> usize {
+/// The coordinate j < `dim` whose values `of(record, j)` spread most.
+fn widest(anchors: &Anchors, dim: usize, of: impl Fn(usize, usize) -> f64) -> usize {
+    let spread = |j: usize| {
+        let (lo, hi) = (0..anchors.len())
+            .map(|i| of(i, j))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+                (l.min(v), h.max(v))
+            });
+        hi - lo
+    };
     (0..dim)
-        .max_by(|&a, &b| {
-            let spread = |j: usize| {
-                let (lo, hi) = (0..anchors.len())
-                    .map(|i| of(i * dim + j))
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
-                        (l.min(v), h.max(v))
-                    });
-                hi - lo
-            };
-            spread(a).total_cmp(&spread(b))
-        })
+        .max_by(|&a, &b| spread(a).total_cmp(&spread(b)))
         .unwrap_or(0)
 }
 
@@ -131,8 +131,8 @@ impl ForwardCheck {
         }
         let (x0, q0, _) = anchors.record(0);
         let (n, m) = (x0.len(), q0.len());
-        let jq = widest(anchors, m, |k| anchors.record(k / m).1[k % m]);
-        let jx = widest(anchors, n, |k| anchors.record(k / n).0[k % n]);
+        let jq = widest(anchors, m, |i, j| anchors.record(i).1[j]);
+        let jx = widest(anchors, n, |i, j| anchors.record(i).0[j]);
         ForwardCheck {
             by_q: sorted(anchors, |i| anchors.record(i).1[jq]),
             jq,
