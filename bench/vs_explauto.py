@@ -50,6 +50,8 @@ def main():
     ap.add_argument("--babble-sim", required=True)
     ap.add_argument("--budgets", default="10000,20000,50000")
     ap.add_argument("--runs", type=int, default=10)
+    ap.add_argument("--first-run", type=int, default=0,
+                    help="index of the first run (each run's seed follows its index), to add runs to earlier ones")
     ap.add_argument("--models", default="random,progress,sagg-riac")
     a = ap.parse_args()
     # What babble resolves the scenario to (URDF arms take their limits
@@ -62,7 +64,7 @@ def main():
     budgets = sorted(int(b) for b in a.budgets.split(","))
     fk = Fk(a.babble_sim, a.scenario)
     for model in a.models.split(","):
-        for run in range(a.runs):
+        for run in range(a.first_run, a.first_run + a.runs):
             np.random.seed(1000 * run + 7)
             im_cls, im_confs = interest_models[INTEREST[model]]
             sm_cls, sm_confs = sensorimotor_models["nearest_neighbor"]

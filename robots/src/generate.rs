@@ -549,11 +549,20 @@ fn write_toml(
     );
     let _ = writeln!(s, "w_eff_max = {:.6}       # R (m/rad)", reach);
     s.push_str("sigma = 0.05                 # rad\neta = 0.3\nkappa = 1.0\nlambda = 0.5\nwindow = 4\nsamples_per_epoch = 100\nreplay = true\n");
-    // Goals at random: on arms nobody tuned, interest loses runs (the worst
-    // of 20 runs 6.8–9.4× the median on ur5e, panda and the planar whole
-    // regions; random goals 1.2–2.2× but on planar7-60deg-whole,
-    // docs/results/whole-workspace.md).
-    s.push_str("signal = \"random\"            # interest loses runs on untuned layouts (docs/scenarios.md)\n");
+    // Goal selection by the kind of region. In a box, at random: on arms
+    // nobody tuned, interest lost runs there (the worst of 20 runs 9.1× and
+    // 6.8× the median on the UR5e and Panda boxes). Over the whole region,
+    // where each branch practises only the goals of its frontier and damps
+    // those it keeps failing, interest: the worst of 20 runs 1.3–2.0× the
+    // median on every generated whole region, random goals 18× on
+    // planar7-60deg-whole (docs/results/whole-workspace.md).
+    if req.region.is_none() {
+        s.push_str(
+            "signal = \"interest\"          # whole region, branch discovery (docs/scenarios.md)\n",
+        );
+    } else {
+        s.push_str("signal = \"random\"            # interest loses runs in an untuned box (docs/scenarios.md)\n");
+    }
     if req.region.is_none() {
         // The whole reachable region: one home posture's branch does not
         // cover it; the learner opens its own (babble::branches). Its

@@ -19,21 +19,14 @@
 //! is bounded by `capacity` records, reserved up front: inserting does not
 //! allocate in steady state.
 
+use crate::cells::CellStore;
 use crate::stats::distance as dist;
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
 
+/// The store: one record per cell and branch, its extra value the branch.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Anchors {
-    cell_m: f64,
-    n: usize,
-    m: usize,
-    capacity: usize,
-    /// Flat records of n + m + 1 values: x (m), q (rad), branch.
-    records: Vec<f64>,
-    /// (cell key, branch) → record index; rebuilt after loading.
-    #[serde(skip)]
-    index: HashMap<(u64, u16), usize>,
+    store: CellStore<true>,
 }
 
 /// Cells searched on each side of the target's cell.
@@ -43,71 +36,28 @@ impl Anchors {
     /// A store for task dimension `n` (1 to 4), `m` joints, cells of
     /// `cell_m` metres, at most `capacity` records.
     pub fn new(n: usize, m: usize, cell_m: f64, capacity: usize) -> Self {
-        assert!((1..=4).contains(&n), "task dimension {n}: 1 to 4 supported");
-        assert!(cell_m > 0.0 && cell_m.is_finite(), "cell size {cell_m}");
         Anchors {
-            cell_m,
-            n,
-            m,
-            capacity,
-            records: Vec::with_capacity(capacity * (n + m + 1)),
-            index: HashMap::with_capacity(capacity),
+            store: CellStore::new(n, m, cell_m, capacity),
         }
-    }
-
-    fn stride(&self) -> usize {
-        self.n + self.m + 1
     }
 
     /// Records held.
     pub fn len(&self) -> usize {
-        self.records.len() / self.stride()
+        self.store.len()
     }
     pub fn is_empty(&self) -> bool {
-        self.records.is_empty()
-    }
-
-    fn cell(&self, x: &[f64]) -> [i64; 4] {
-        let mut c = [0i64; 4];
-        for (ci, v) in c.iter_mut().zip(x) {
-            *ci = (v / self.cell_m).floor().clamp(-32768.0, 32767.0) as i64;
-        }
-        c
-    }
-
-    fn key(c: &[i64; 4]) -> u64 {
-        c.iter().enumerate().fold(0u64, |k, (i, v)| {
-            k | ((((v + 32768).clamp(0, 0xFFFF)) as u64) << (16 * i))
-        })
-    }
-
-    fn reindex(&mut self) {
-        if self.index.len() == self.len() {
-            return;
-        }
-        self.index.clear();
-        self.index.reserve(self.capacity);
-        let s = self.stride();
-        for i in 0..self.len() {
-            let r = &self.records[i * s..(i + 1) * s];
-            let k = Self::key(&self.cell(&r[..self.n]));
-            self.index.insert((k, r[s - 1] as u16), i);
-        }
+        self.store.is_empty()
     }
 
     /// Every record: (x (m), q (rad), branch).
     pub fn iter(&self) -> impl Iterator<Item = (&[f64], &[f64], u16)> + '_ {
-        let (n, s) = (self.n, self.stride());
-        self.records
-            .chunks_exact(s)
-            .map(move |r| (&r[..n], &r[n..s - 1], r[s - 1] as u16))
+        self.store.iter().map(|(x, q, b)| (x, q, b as u16))
     }
 
     /// Record `i` (< [`len`](Self::len)) as (x (m), q (rad), branch).
     pub fn record(&self, i: usize) -> (&[f64], &[f64], u16) {
-        let (n, s) = (self.n, self.stride());
-        let r = &self.records[i * s..(i + 1) * s];
-        (&r[..n], &r[n..s - 1], r[s - 1] as u16)
+        let (x, q, b) = self.store.record(i);
+        (x, q, b as u16)
     }
 
     /// Records that command `q` (rad) of `branch` was observed at `x` (m);
@@ -115,69 +65,49 @@ impl Anchors {
     /// input and wrong dimensions are ignored; a record beyond `capacity`
     /// is not kept.
     pub fn insert(&mut self, x: &[f64], q: &[f64], branch: u16) {
-        if x.len() != self.n || q.len() != self.m || x.iter().chain(q).any(|v| !v.is_finite()) {
-            return;
-        }
-        self.reindex();
-        let k = (Self::key(&self.cell(x)), branch);
-        let (n, s) = (self.n, self.stride());
-        match self.index.get(&k) {
-            Some(&i) => {
-                let r = &mut self.records[i * s..(i + 1) * s];
-                r[..n].copy_from_slice(x);
-                r[n..s - 1].copy_from_slice(q);
-            }
-            None if self.len() < self.capacity => {
-                self.index.insert(k, self.len());
-                self.records.extend_from_slice(x);
-                self.records.extend_from_slice(q);
-                self.records.push(branch as f64);
-            }
-            None => {}
-        }
+        self.store.put(x, q, f64::from(branch), |_| true);
     }
 
     /// The sample of `branch` observed nearest to `target` (m) within
     /// two cells of it: (x_a, q_a, distance). None when there is none.
     pub fn nearest(&self, target: &[f64], branch: u16) -> Option<(&[f64], &[f64], f64)> {
-        if target.len() != self.n {
+        let n = self.store.n();
+        if target.len() != n {
             return None;
         }
-        let c0 = self.cell(target);
-        let s = self.stride();
-        if self.index.len() != self.len() {
-            // Loaded and not indexed yet: the same answer by a scan.
-            let within = |r: &[f64]| {
-                let c = self.cell(&r[..self.n]);
-                r[s - 1] as u16 == branch && (0..self.n).all(|i| (c[i] - c0[i]).abs() <= RINGS)
-            };
-            return self
-                .records
-                .chunks_exact(s)
-                .filter(|r| within(r))
-                .map(|r| (r, dist(&r[..self.n], target)))
-                .min_by(|a, b| a.1.total_cmp(&b.1))
-                .map(|(r, d)| (&r[..self.n], &r[self.n..s - 1], d));
-        }
-        let side = (2 * RINGS + 1) as usize;
-        let mut best: Option<(usize, f64)> = None;
-        for o in 0..side.pow(self.n as u32) {
-            let mut c = c0;
-            let mut rest = o;
-            for ci in c.iter_mut().take(self.n) {
-                *ci += (rest % side) as i64 - RINGS;
-                rest /= side;
-            }
-            if let Some(&i) = self.index.get(&(Self::key(&c), branch)) {
-                let d = dist(&self.records[i * s..i * s + self.n], target);
-                if best.is_none_or(|(_, bd)| d < bd) {
-                    best = Some((i, d));
+        let c0 = self.store.cell(target);
+        let best = if self.store.indexed() {
+            let side = (2 * RINGS + 1) as usize;
+            let mut best: Option<(usize, f64)> = None;
+            for o in 0..side.pow(n as u32) {
+                let mut c = c0;
+                let mut rest = o;
+                for ci in c.iter_mut().take(n) {
+                    *ci += (rest % side) as i64 - RINGS;
+                    rest /= side;
+                }
+                if let Some(i) = self.store.at(&c, f64::from(branch)) {
+                    let d = dist(self.store.record(i).0, target);
+                    if best.is_none_or(|(_, bd)| d < bd) {
+                        best = Some((i, d));
+                    }
                 }
             }
-        }
+            best
+        } else {
+            // Loaded and not indexed yet: the same answer by a scan.
+            (0..self.len())
+                .filter(|&i| {
+                    let (x, _, b) = self.record(i);
+                    let c = self.store.cell(x);
+                    b == branch && (0..n).all(|k| (c[k] - c0[k]).abs() <= RINGS)
+                })
+                .map(|i| (i, dist(self.record(i).0, target)))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+        };
         best.map(|(i, d)| {
-            let r = &self.records[i * s..(i + 1) * s];
-            (&r[..self.n], &r[self.n..s - 1], d)
+            let (x, q, _) = self.record(i);
+            (x, q, d)
         })
     }
 }

@@ -37,6 +37,59 @@ const ANCHORS_PER_CELL: usize = 5;
 /// x_home to the goal). Metres, radians.
 type Opening = (usize, f64, Vec<f64>, Vec<f64>, f64);
 
+/// How far (goal spacings) the frontier of a branch opened toward a goal
+/// reaches along the way to it.
+const WAY_SPACINGS: f64 = 3.0;
+
+/// The goal spacing (m): the median over the goals of the distance to the
+/// nearest other goal; the grid's spacing for goals on a grid. The median,
+/// not the largest: one goal far from the others (beyond what the arm
+/// reaches, say) would make the frontier of every branch everything.
+/// 0 for fewer than two goals.
+pub fn goal_spacing(goals: &[&[f64]]) -> f64 {
+    let mut nn: Vec<f64> = goals
+        .iter()
+        .enumerate()
+        .map(|(i, a)| {
+            goals
+                .iter()
+                .enumerate()
+                .filter(|&(j, _)| j != i)
+                .map(|(_, b)| dist(a, b))
+                .fold(f64::INFINITY, f64::min)
+        })
+        .filter(|d| d.is_finite())
+        .collect();
+    if nn.is_empty() {
+        return 0.0;
+    }
+    nn.sort_by(f64::total_cmp);
+    nn[nn.len() / 2]
+}
+
+/// Distance (m) from point `p` to the segment from `a` to `b`.
+fn segment_distance(p: &[f64], a: &[f64], b: &[f64]) -> f64 {
+    let (mut ab2, mut t) = (0.0, 0.0);
+    for ((pi, ai), bi) in p.iter().zip(a).zip(b) {
+        ab2 += (bi - ai) * (bi - ai);
+        t += (pi - ai) * (bi - ai);
+    }
+    let t = if ab2 > 0.0 {
+        (t / ab2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    p.iter()
+        .zip(a)
+        .zip(b)
+        .map(|((pi, ai), bi)| {
+            let d = pi - (ai + t * (bi - ai));
+            d * d
+        })
+        .sum::<f64>()
+        .sqrt()
+}
+
 /// Parameters of branch discovery. Units: metres.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BranchParams {
@@ -338,8 +391,8 @@ pub struct BranchingGb {
     seed: u64,
     epoch: u64,
     last_open: u64,
-    /// Goal spacing (largest nearest-neighbour distance in G, m) and, per
-    /// goal, the goals within 1.5 spacings.
+    /// Goal spacing ([`goal_spacing`], m) and, per goal, the goals within
+    /// 1.5 spacings.
     spacing: f64,
     near: Vec<Vec<usize>>,
     /// Epoch when a frontier last grew.
@@ -398,7 +451,7 @@ impl BranchingGb {
             goals,
         };
         let refs: Vec<&[f64]> = s.goals.iter().map(|g| g.as_slice()).collect();
-        s.spacing = crate::extrinsic::train_spacing(&refs);
+        s.spacing = goal_spacing(&refs);
         s.near = s
             .goals
             .iter()
@@ -408,12 +461,18 @@ impl BranchingGb {
                     .collect()
             })
             .collect();
-        s.push(gb, q_home, x_home);
+        s.push(gb, q_home, x_home, None);
         s.update_masks()?;
         Ok(s)
     }
 
-    fn push(&mut self, gb: GoalBabbling, q_home: &[f64], x_home: &[f64]) {
+    /// Adds a branch at `q_home`, observed at `x_home`. Its frontier holds
+    /// the goals within 1.5 spacings of x_home and, for a branch opened
+    /// toward goal `toward`, of the way from x_home to that goal: the goals
+    /// it is opened for are its own to practise from the start, while the
+    /// goals near x_home are mostly reached better by the branch that
+    /// observed the posture.
+    fn push(&mut self, gb: GoalBabbling, q_home: &[f64], x_home: &[f64], toward: Option<usize>) {
         let g = self.goals.len();
         // Before its first validation a branch answers q_home everywhere: its
         // error on a goal is the goal's distance to x_home.
@@ -421,8 +480,26 @@ impl BranchingGb {
         let nearest = (0..g)
             .min_by(|&i, &j| err[i].total_cmp(&err[j]))
             .expect("G holds x_home at least");
+        let tube = 1.5 * self.spacing;
+        // The way toward the goal, up to WAY_SPACINGS spacings from x_home:
+        // a goal far beyond what the arm reaches stays out of reach.
+        let way_end: Option<Vec<f64>> = toward.map(|t| {
+            let d = dist(&self.goals[t], x_home);
+            let f = (WAY_SPACINGS * self.spacing / d.max(f64::MIN_POSITIVE)).min(1.0);
+            x_home
+                .iter()
+                .zip(&self.goals[t])
+                .map(|(a, b)| a + f * (b - a))
+                .collect()
+        });
         let enabled: Vec<bool> = (0..g)
-            .map(|i| i == nearest || err[i] <= 1.5 * self.spacing)
+            .map(|i| {
+                i == nearest
+                    || err[i] <= tube
+                    || way_end
+                        .as_ref()
+                        .is_some_and(|e| segment_distance(&self.goals[i], x_home, e) <= tube)
+            })
             .collect();
         self.branches.push(Branch {
             enabled,
@@ -733,7 +810,7 @@ impl BranchingGb {
             self.goals.clone(),
             crate::seeds::branch(self.seed, k),
         )?;
-        self.push(gb, &q_home, &x_home);
+        self.push(gb, &q_home, &x_home, Some(goal));
         self.last_open = self.epoch;
         self.last_growth = self.epoch;
         self.events.push(BranchEvent::Opened {
@@ -944,18 +1021,23 @@ mod tests {
         goals.iter().map(|g| dist(&fk(&est(g)), g)).collect()
     }
 
-    fn run_branching(goals: Vec<Vec<f64>>, epochs: usize) -> BranchingGb {
-        let home = [0.3, 0.4, 0.4];
-        let mut bg = BranchingGb::new(
+    const HOME: [f64; 3] = [0.3, 0.4, 0.4];
+
+    fn learner(goals: Vec<Vec<f64>>) -> BranchingGb {
+        BranchingGb::new(
             params(),
             BranchParams::for_radius(0.1),
             LIM.to_vec(),
-            &home,
-            &fk(&home),
+            &HOME,
+            &fk(&HOME),
             goals,
             7,
         )
-        .unwrap();
+        .unwrap()
+    }
+
+    fn run_branching(goals: Vec<Vec<f64>>, epochs: usize) -> BranchingGb {
+        let mut bg = learner(goals);
         for _ in 0..epochs {
             loop {
                 let q = bg.next_command().to_vec();
@@ -981,9 +1063,8 @@ mod tests {
         assert!(goals.len() > 80, "{} goals", goals.len());
         let epochs = 250;
         let bg = run_branching(goals.clone(), epochs);
-        let home = [0.3, 0.4, 0.4];
         let (mut gb, _) =
-            GoalBabbling::new(params(), LIM.to_vec(), &home, &fk(&home), goals.clone(), 7).unwrap();
+            GoalBabbling::new(params(), LIM.to_vec(), &HOME, &fk(&HOME), goals.clone(), 7).unwrap();
         for _ in 0..epochs {
             loop {
                 let q = gb.next_command().to_vec();
@@ -1159,6 +1240,43 @@ mod tests {
             e.contains("branches.reach_m = NaN") && e.contains("branches.max_branches = 0"),
             "{e}"
         );
+    }
+
+    /// A branch opened toward a goal holds the goals on the way to it, up
+    /// to WAY_SPACINGS spacings from its home, and those within 1.5
+    /// spacings of its home; a far goal is not among them.
+    #[test]
+    fn a_branch_opened_toward_a_goal_holds_the_way_there() {
+        let line: Vec<Vec<f64>> = (0..=10).map(|i| vec![0.1 * i as f64, -2.0]).collect();
+        let mut bg = learner(line.clone());
+        assert!((bg.spacing - 0.1).abs() < 1e-9, "{}", bg.spacing);
+        let holds = |bg: &BranchingGb, b: usize| -> Vec<usize> {
+            (0..line.len())
+                .filter(|&i| bg.branches[b].enabled[i])
+                .collect()
+        };
+        let x_new = [0.0, -2.0];
+        for (toward, want) in [
+            (Some(2), vec![0, 1, 2, 3]),
+            (Some(10), vec![0, 1, 2, 3, 4]),
+            (None, vec![0, 1]),
+        ] {
+            let (gb, _) =
+                GoalBabbling::new(params(), LIM.to_vec(), &HOME, &x_new, bg.goals.clone(), 1)
+                    .unwrap();
+            bg.push(gb, &HOME, &x_new, toward);
+            assert_eq!(holds(&bg, bg.branches.len() - 1), want, "toward {toward:?}");
+        }
+    }
+
+    /// The spacing is the grid's, whatever a single far goal adds.
+    #[test]
+    fn goal_spacing_is_the_median_nearest_neighbour_distance() {
+        let mut g: Vec<Vec<f64>> = (0..5).map(|i| vec![0.1 * i as f64, 0.0]).collect();
+        g.push(vec![3.0, 0.0]);
+        let refs: Vec<&[f64]> = g.iter().map(|v| v.as_slice()).collect();
+        assert!((goal_spacing(&refs) - 0.1).abs() < 1e-12);
+        assert_eq!(goal_spacing(&refs[..1]), 0.0);
     }
 
     #[test]

@@ -26,6 +26,7 @@ pub mod arbf;
 pub mod associative;
 pub mod babbling;
 pub mod branches;
+pub mod cells;
 pub mod extrinsic;
 pub mod forward_check;
 pub mod frame;

@@ -8,21 +8,14 @@
 //! Memory is bounded by `capacity` cells, reserved up front, so inserting
 //! does not allocate in steady state.
 
+use crate::cells::CellStore;
 use crate::stats::distance as dist;
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
 
+/// The store: one record per cell, its extra value the limit margin.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PostureMemory {
-    cell_m: f64,
-    n: usize,
-    m: usize,
-    capacity: usize,
-    /// Flat records of n + m + 1 values: x (m), q (rad), limit margin.
-    records: Vec<f64>,
-    /// Cell key → record index; rebuilt from `records` after loading.
-    #[serde(skip)]
-    index: HashMap<u64, usize>,
+    store: CellStore<false>,
 }
 
 /// How far `q` is from its joint limits: the smallest distance to a limit
@@ -45,102 +38,45 @@ impl PostureMemory {
     /// A memory of task dimension `n` (≤ 4), `m` joints, cells of `cell_m`
     /// metres, at most `capacity` cells.
     pub fn new(n: usize, m: usize, cell_m: f64, capacity: usize) -> Self {
-        assert!((1..=4).contains(&n), "task dimension {n}: 1 to 4 supported");
-        assert!(cell_m > 0.0 && cell_m.is_finite(), "cell size {cell_m}");
         PostureMemory {
-            cell_m,
-            n,
-            m,
-            capacity,
-            records: Vec::with_capacity(capacity * (n + m + 1)),
-            index: HashMap::with_capacity(capacity),
+            store: CellStore::new(n, m, cell_m, capacity),
         }
-    }
-
-    fn stride(&self) -> usize {
-        self.n + self.m + 1
     }
 
     /// Cells held.
     pub fn len(&self) -> usize {
-        self.records.len() / self.stride()
+        self.store.len()
     }
     pub fn is_empty(&self) -> bool {
-        self.records.is_empty()
-    }
-
-    fn key(&self, x: &[f64]) -> u64 {
-        x.iter().enumerate().fold(0u64, |k, (i, v)| {
-            let c = (v / self.cell_m).floor().clamp(-32768.0, 32767.0) as i64 + 32768;
-            k | ((c as u64 & 0xFFFF) << (16 * i))
-        })
-    }
-
-    fn reindex(&mut self) {
-        if self.index.len() == self.len() {
-            return;
-        }
-        self.index.clear();
-        self.index.reserve(self.capacity);
-        let s = self.stride();
-        for i in 0..self.len() {
-            let k = self.key(&self.records[i * s..i * s + self.n]);
-            self.index.insert(k, i);
-        }
+        self.store.is_empty()
     }
 
     /// Records that command `q` (rad) was observed at `x` (m), keeping per
     /// cell the posture with the largest limit margin. Non-finite input is
     /// ignored; a new cell beyond `capacity` is not kept.
     pub fn insert(&mut self, x: &[f64], q: &[f64], limits: &[[f64; 2]]) {
-        if x.len() != self.n || q.len() != self.m || x.iter().chain(q).any(|v| !v.is_finite()) {
-            return;
-        }
-        self.reindex();
         let margin = limit_margin(q, limits);
-        let k = self.key(x);
-        let s = self.stride();
-        let (n, m) = (self.n, self.m);
-        match self.index.get(&k) {
-            Some(&i) => {
-                let r = &mut self.records[i * s..(i + 1) * s];
-                if margin > r[n + m] {
-                    r[..n].copy_from_slice(x);
-                    r[n..n + m].copy_from_slice(q);
-                    r[n + m] = margin;
-                }
-            }
-            None if self.len() < self.capacity => {
-                self.index.insert(k, self.len());
-                self.records.extend_from_slice(x);
-                self.records.extend_from_slice(q);
-                self.records.push(margin);
-            }
-            None => {}
-        }
+        self.store.put(x, q, margin, |old| margin > old);
     }
 
     /// A posture observed near `target` (m): among the cells within one
     /// cell of the nearest observed position, the one with the largest
     /// limit margin. Returns (x, q, distance of x to `target`).
     pub fn toward(&self, target: &[f64]) -> Option<(Vec<f64>, Vec<f64>, f64)> {
-        let s = self.stride();
-        let (n, m) = (self.n, self.m);
-        let d = |r: &[f64]| dist(&r[..n], target);
         let nearest = self
-            .records
-            .chunks_exact(s)
-            .map(d)
+            .store
+            .iter()
+            .map(|(x, _, _)| dist(x, target))
             .fold(f64::INFINITY, f64::min);
         if !nearest.is_finite() {
             return None;
         }
-        let best = self
-            .records
-            .chunks_exact(s)
-            .filter(|r| d(r) <= nearest + self.cell_m)
-            .max_by(|a, b| a[n + m].total_cmp(&b[n + m]))?;
-        Some((best[..n].to_vec(), best[n..n + m].to_vec(), d(best)))
+        let (x, q, _) = self
+            .store
+            .iter()
+            .filter(|(x, _, _)| dist(x, target) <= nearest + self.store.cell_m())
+            .max_by(|a, b| a.2.total_cmp(&b.2))?;
+        Some((x.to_vec(), q.to_vec(), dist(x, target)))
     }
 }
 

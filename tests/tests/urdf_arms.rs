@@ -389,6 +389,7 @@ fn a_whole_region_gets_the_finest_grid_of_at_most_600_goals_and_random_goals() {
         "{said_finer}"
     );
     let text = std::fs::read_to_string(&out).unwrap();
-    assert!(text.contains("signal = \"random\""), "{text}");
+    // The whole region: branch discovery, goals selected by interest.
+    assert!(text.contains("signal = \"interest\""), "{text}");
     assert!(text.contains("[discovery]"), "{text}");
 }
