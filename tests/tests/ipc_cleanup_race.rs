@@ -1,6 +1,6 @@
 //! The IPC removers never remove anything live: a creator of services on
 //! one prefix runs next to a cleaner on another (tests/src/bin/ipc-race.rs)
-//! for `BABBLE_RACE_SECS` seconds (40 by default; longer, up to 3 ×, until
+//! for `BABBLE_RACE_SECS` seconds (40 by default; longer, up to 6 ×, until
 //! each side has done the least work asserted below). The creator makes a
 //! node, babble's three kinds of service and a port of each thousands of
 //! times and passes a message through each, fresh ones and a set kept from

@@ -1,14 +1,14 @@
 //! The two sides of tests/tests/ipc_cleanup_race.rs, as separate processes
 //! (the removers judge by pid, so the sides must have their own).
 //!
-//! - `ipc-race create PREFIX SECONDS`: for SECONDS (longer, up to 3 ×, until
+//! - `ipc-race create PREFIX SECONDS`: for SECONDS (longer, up to 6 ×, until
 //!   it has done `MIN_ITERATIONS`), over and over, creates a
 //!   node, babble's three kinds of service (publish-subscribe,
 //!   request-response, event) on PREFIX with babble's QoS and a port of
 //!   every kind, and passes one message through each; also does so through
 //!   a set made at the start and kept. Any failure is printed and ends it
 //!   with status 1. Prints `iterations N`.
-//! - `ipc-race clean PREFIX SECONDS SEED`: for SECONDS (longer, up to 3 ×,
+//! - `ipc-race clean PREFIX SECONDS SEED`: for SECONDS (longer, up to 6 ×,
 //!   until it has done `MIN_PASSES` and `MIN_KILLS`), keeps starting
 //!   `ipc-race create PREFIX` children and killing them with SIGKILL at
 //!   random moments (so there is always something half-created to remove),
@@ -131,16 +131,17 @@ fn exchange(s: &Senders, r: &Receivers, v: u64) -> Result<(), String> {
 /// name); one through the kept ports.
 /// The least work each side does (tests/tests/ipc_cleanup_race.rs asserts
 /// it): past SECONDS a side goes on until it has done this much, for at
-/// most 2 × SECONDS more, so that a slow machine still exercises the race.
+/// most 5 × SECONDS more, so that a slow machine still exercises the race
+/// (at 40 s, a CI run on 2 cores did 843 cleaner passes in 120 s).
 pub const MIN_ITERATIONS: u64 = 1000;
 pub const MIN_PASSES: u64 = 1000;
 pub const MIN_KILLS: u64 = 100;
 
 /// Whether a side goes on: before `end`, or short of its minimum and
-/// before `end` + 2 × `secs`.
+/// before `end` + 5 × `secs`.
 fn going(end: Instant, secs: f64, short: bool) -> bool {
     let now = Instant::now();
-    now < end || (short && now < end + Duration::from_secs_f64(2.0 * secs))
+    now < end || (short && now < end + Duration::from_secs_f64(5.0 * secs))
 }
 
 fn create(prefix: &str, secs: f64) -> Result<u64, String> {
