@@ -556,14 +556,12 @@ fn write_toml(
     // those it keeps failing, interest: the worst of 20 runs 1.3–2.0× the
     // median on every generated whole region, random goals 18× on
     // planar7-60deg-whole (docs/results/whole-workspace.md).
-    if req.region.is_none() {
+    if req.region.is_some() {
+        s.push_str("signal = \"random\"            # interest loses runs in an untuned box (docs/scenarios.md)\n");
+    } else {
         s.push_str(
             "signal = \"interest\"          # whole region, branch discovery (docs/scenarios.md)\n",
         );
-    } else {
-        s.push_str("signal = \"random\"            # interest loses runs in an untuned box (docs/scenarios.md)\n");
-    }
-    if req.region.is_none() {
         // The whole reachable region: one home posture's branch does not
         // cover it; the learner opens its own (babble::branches). Its
         // samples are shared by up to max_branches learners, so each

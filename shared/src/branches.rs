@@ -47,19 +47,7 @@ const WAY_SPACINGS: f64 = 3.0;
 /// reaches, say) would make the frontier of every branch everything.
 /// 0 for fewer than two goals.
 pub fn goal_spacing(goals: &[&[f64]]) -> f64 {
-    let mut nn: Vec<f64> = goals
-        .iter()
-        .enumerate()
-        .map(|(i, a)| {
-            goals
-                .iter()
-                .enumerate()
-                .filter(|&(j, _)| j != i)
-                .map(|(_, b)| dist(a, b))
-                .fold(f64::INFINITY, f64::min)
-        })
-        .filter(|d| d.is_finite())
-        .collect();
+    let mut nn = crate::extrinsic::nearest_neighbour_distances(goals);
     if nn.is_empty() {
         return 0.0;
     }

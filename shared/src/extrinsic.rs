@@ -7,22 +7,30 @@ use crate::rng::Rng;
 use crate::stats::distance as dist;
 use serde::{Deserialize, Serialize};
 
+/// Each goal's distance to its nearest other goal (m); none for fewer than
+/// two goals.
+pub fn nearest_neighbour_distances(goals: &[&[f64]]) -> Vec<f64> {
+    goals
+        .iter()
+        .enumerate()
+        .map(|(i, a)| {
+            goals
+                .iter()
+                .enumerate()
+                .filter(|&(j, _)| j != i)
+                .map(|(_, b)| dist(a, b))
+                .fold(f64::INFINITY, f64::min)
+        })
+        .filter(|d| d.is_finite())
+        .collect()
+}
+
 /// r of Eq. 4.9: the largest nearest-neighbour spacing within G_train
 /// (metres); 0 for fewer than two goals.
 pub fn train_spacing(train: &[&[f64]]) -> f64 {
-    let mut r: f64 = 0.0;
-    for (i, a) in train.iter().enumerate() {
-        let nearest = train
-            .iter()
-            .enumerate()
-            .filter(|&(j, _)| j != i)
-            .map(|(_, b)| dist(a, b))
-            .fold(f64::INFINITY, f64::min);
-        if nearest.is_finite() {
-            r = r.max(nearest);
-        }
-    }
-    r
+    nearest_neighbour_distances(train)
+        .into_iter()
+        .fold(0.0, f64::max)
 }
 
 /// Eq. 4.9: k = 2·max(round(d_min / r), 1) with d_min the distance from the
