@@ -120,6 +120,10 @@ pub struct GoalBabbling {
     epoch: u64,
     #[serde(skip)]
     scratch: Scratch,
+    /// The map of the current episode's best validated epoch
+    /// ([`Strategy::is_best_of_episode`]); not checkpointed.
+    #[serde(skip)]
+    episode_best: Option<Box<Llm>>,
 }
 
 impl PartialEq for GoalBabbling {
@@ -240,6 +244,7 @@ impl GoalBabbling {
                 samples_in_epoch: 0,
                 epoch: 0,
                 scratch: Scratch::default(),
+                episode_best: None,
                 goals,
                 params,
             },
@@ -639,6 +644,15 @@ impl GoalBabbling {
         for (g, &e) in validation_errors.iter().enumerate() {
             self.errors.record(g, e);
         }
+        if self
+            .strategy
+            .is_best_of_episode(validation_errors, self.epoch)
+        {
+            match &mut self.episode_best {
+                Some(b) => (**b).clone_from(&self.llm),
+                None => self.episode_best = Some(Box::new(self.llm.clone())),
+            }
+        }
         if self.params.replay {
             for _ in 0..self.params.replay_passes {
                 for s in &self.replay {
@@ -658,6 +672,14 @@ impl GoalBabbling {
         self.epoch += 1;
         self.strategy
             .end_epoch(&self.goals, validation_errors, self.epoch);
+        if self.strategy.take_abandoned() {
+            if let Some(best) = self.episode_best.take() {
+                self.llm = *best;
+            }
+        }
+        if *self.strategy.mode() == crate::strategy::Mode::Intrinsic {
+            self.episode_best = None;
+        }
         Ok(())
     }
 }

@@ -5,13 +5,23 @@
 //!  Intrinsic ──demo tried, novel──▶ Extrinsic (E_thr frozen)
 //!     ▲  │ demo tried, known: exploit, stay        │
 //!     │  └─────────────────────                    │ no goal of G novel → new goals join G_train
-//!     ├──────────────────────────────────────────◀─┤ epoch cap reached → join, give up
+//!     ├──────────────────────────────────────────◀─┤ epoch cap reached → join, give up,
+//!     │                                            │   return to the episode's best map
 //!     │                                            │ error on G_train > intrinsic level
 //!     │                                            ▼   → new goals join G_train
 //!     └──────── nothing novel ─────────── Recovering (intrinsic on all of G)
-//!                                            │ recovered, goals still novel
+//!                                            │ G_train back at the level, or its
+//!                                            │ RMSE stopped falling; goals still novel
 //!                                            └──────────▶ Extrinsic again
 //! ```
+//!
+//! The switch back (§4.4) is the thesis's; when a recovery ends and what an
+//! abandoned episode leaves are this project's choices: the recovery also
+//! ends on a plateau (the mean G_train RMSE of its last `baseline_epochs`
+//! epochs no lower than of the `baseline_epochs` before), without moving the
+//! intrinsic level, and an episode stopped at `max_epochs` returns to the
+//! map of its best validated epoch (fewest goals novel, then the lowest
+//! RMSE over G).
 //!
 //! Every transition is a typed [`StrategyEvent`] with its reason. Goals are
 //! indices into the learner's goal set G (G_train ∪ G_new); errors in metres.
@@ -198,6 +208,9 @@ pub enum StrategyEvent {
         epoch: u64,
         epochs: u64,
         still_novel: Vec<usize>,
+        /// The episode's best validated map, which the learner returns to:
+        /// (epoch count, goals novel, RMSE over G in metres).
+        best: Option<(u64, usize, f64)>,
     },
     SwitchedBack {
         epoch: u64,
@@ -209,6 +222,10 @@ pub enum StrategyEvent {
         epoch: u64,
         novel: Vec<usize>,
         auxiliary: Vec<usize>,
+        /// G_train RMSE (metres) when the recovery ended, and whether it
+        /// ended on a plateau above the intrinsic level rather than at it.
+        train_rmse_m: f64,
+        plateau: bool,
     },
     RecoveryCompleted {
         epoch: u64,
@@ -226,9 +243,15 @@ impl fmt::Display for StrategyEvent {
             DemoNoStatistics { goal } => write!(f, "demo {goal:?} not judged: no validation errors yet (wait for the first epoch)"),
             ExtrinsicEntered { epoch, e_thr_m, novel, auxiliary } => write!(f, "epoch {epoch}: extrinsic phase entered because goals {novel:?} are novel (E_thr {:.2} mm frozen); auxiliary goals {auxiliary:?}", e_thr_m * 1e3),
             ExtrinsicCompleted { epoch, epochs, joined } => write!(f, "epoch {epoch}: extrinsic phase done after {epochs} epochs: no goal is novel; goals {joined:?} joined G_train"),
-            ExtrinsicAbandoned { epoch, epochs, still_novel } => write!(f, "epoch {epoch}: extrinsic episode stopped after {epochs} epochs (max_epochs) with goals {still_novel:?} still novel; back to intrinsic"),
+            ExtrinsicAbandoned { epoch, epochs, still_novel, best } => {
+                write!(f, "epoch {epoch}: extrinsic episode stopped after {epochs} epochs (max_epochs) with goals {still_novel:?} still novel; back to intrinsic")?;
+                match best {
+                    Some((e, n, r)) => write!(f, ", returning to the episode's best map (epoch {e}: {n} goals novel, RMSE over G {:.2} mm)", r * 1e3),
+                    None => Ok(()),
+                }
+            }
             SwitchedBack { epoch, train_rmse_m, baseline_rmse_m, joined } => write!(f, "epoch {epoch}: switched back to intrinsic: G_train RMSE {:.2} mm > intrinsic level {:.2} mm; goals {joined:?} joined G_train", train_rmse_m * 1e3, baseline_rmse_m * 1e3),
-            ExtrinsicResumed { epoch, novel, auxiliary } => write!(f, "epoch {epoch}: G_train recovered, goals {novel:?} still novel: extrinsic phase resumed (auxiliary {auxiliary:?})"),
+            ExtrinsicResumed { epoch, novel, auxiliary, train_rmse_m, plateau } => write!(f, "epoch {epoch}: G_train {} ({:.2} mm), goals {novel:?} still novel: extrinsic phase resumed (auxiliary {auxiliary:?})", if *plateau { "recovery stopped improving" } else { "recovered" }, train_rmse_m * 1e3),
             RecoveryCompleted { epoch, epochs } => write!(f, "epoch {epoch}: no goal is novel any more; episode over after {epochs} epochs"),
         }
     }
@@ -279,6 +302,18 @@ pub struct Strategy {
     /// G_train RMSE at the last `baseline_epochs` intrinsic epoch ends.
     history: VecDeque<f64>,
     pmf: Option<ExtrinsicPmf>,
+    /// G_train RMSE at the recovery's epoch ends, newest last (at most
+    /// 2·`baseline_epochs`; cleared at each switch-back).
+    #[serde(skip)]
+    recovery: VecDeque<f64>,
+    /// The episode's best validated epoch so far: (goals novel, RMSE over
+    /// G in metres, epoch count). Not checkpointed, like the learner's copy
+    /// of that map.
+    #[serde(skip)]
+    best: Option<(usize, f64, u64)>,
+    /// Set when an episode was stopped at `max_epochs`; taken by the learner.
+    #[serde(skip)]
+    abandoned: bool,
     #[serde(skip)]
     events: Vec<StrategyEvent>,
 }
@@ -294,6 +329,9 @@ impl Strategy {
             errors: vec![f64::NAN; goals],
             history: VecDeque::new(),
             pmf: None,
+            recovery: VecDeque::new(),
+            best: None,
+            abandoned: false,
             events: Vec::new(),
         }
     }
@@ -489,6 +527,8 @@ impl Strategy {
                 if added {
                     *baseline.last_mut().unwrap() = false;
                 }
+                self.best = None;
+                self.recovery.clear();
                 self.mode = Mode::Extrinsic(Episode {
                     e_thr_m,
                     baseline_rmse_m,
@@ -568,6 +608,36 @@ impl Strategy {
         joined
     }
 
+    /// During an episode, before [`Strategy::end_epoch`]: whether the map
+    /// these validation errors (metres, one per goal of G) were measured on
+    /// is the episode's best so far: fewer goals novel against the frozen
+    /// E_thr, or as many and a lower RMSE over G. The learner keeps a copy
+    /// of that map and returns to it if the episode is stopped at
+    /// `max_epochs` ([`Strategy::take_abandoned`]).
+    /// `epoch` is the learner's count before this epoch end.
+    pub fn is_best_of_episode(&mut self, errors: &[f64], epoch: u64) -> bool {
+        let (Mode::Extrinsic(ep) | Mode::Recovering(ep)) = &self.mode else {
+            self.best = None;
+            return false;
+        };
+        let novel = errors.iter().filter(|e| **e > ep.e_thr_m).count();
+        let r = rmse(errors);
+        let better = match self.best {
+            None => true,
+            Some((n, b, _)) => novel < n || (novel == n && r < b),
+        };
+        if better {
+            self.best = Some((novel, r, epoch));
+        }
+        better
+    }
+
+    /// Whether the last [`Strategy::end_epoch`] stopped an episode at
+    /// `max_epochs` (cleared by the call).
+    pub fn take_abandoned(&mut self) -> bool {
+        std::mem::take(&mut self.abandoned)
+    }
+
     /// After the learner's epoch end: `errors` holds the validation error of
     /// every goal of G (metres), `positions` is G, `epoch` the new count.
     pub fn end_epoch(&mut self, positions: &[Vec<f64>], errors: &[f64], epoch: u64) {
@@ -598,17 +668,14 @@ impl Strategy {
                     Mode::Intrinsic
                 } else if epochs >= self.params.max_epochs {
                     self.join_all();
-                    self.events.push(StrategyEvent::ExtrinsicAbandoned {
-                        epoch,
-                        epochs,
-                        still_novel: novel.iter().map(|n| n.0).collect(),
-                    });
+                    self.abandon(epoch, epochs, &novel);
                     self.restart_history();
                     Mode::Intrinsic
                 } else if on_base > ep.baseline_rmse_m * (1.0 + self.params.deterioration_tolerance)
                 {
                     let joined = self.join_all();
                     ep.switch_backs += 1;
+                    self.recovery.clear();
                     self.events.push(StrategyEvent::SwitchedBack {
                         epoch,
                         train_rmse_m: on_base,
@@ -624,8 +691,19 @@ impl Strategy {
                 let epochs = epoch - ep.started_epoch;
                 let on_base = self.rmse_on(&ep.baseline);
                 let novel = self.novel_now(ep.e_thr_m);
+                let w = self.params.baseline_epochs;
+                if self.recovery.len() == 2 * w {
+                    self.recovery.pop_front();
+                }
+                self.recovery.push_back(on_base);
+                let plateau = self.recovery.len() == 2 * w && {
+                    let older: f64 = self.recovery.iter().take(w).sum();
+                    let newer: f64 = self.recovery.iter().skip(w).sum();
+                    newer >= older
+                };
                 if novel.is_empty()
                     || on_base <= ep.baseline_rmse_m
+                    || plateau
                     || epochs >= self.params.max_epochs
                 {
                     if novel.is_empty() {
@@ -634,14 +712,11 @@ impl Strategy {
                         self.restart_history();
                         Mode::Intrinsic
                     } else if epochs >= self.params.max_epochs {
-                        self.events.push(StrategyEvent::ExtrinsicAbandoned {
-                            epoch,
-                            epochs,
-                            still_novel: novel.iter().map(|n| n.0).collect(),
-                        });
+                        self.abandon(epoch, epochs, &novel);
                         self.restart_history();
                         Mode::Intrinsic
                     } else {
+                        let baseline_rmse_m = ep.baseline_rmse_m;
                         self.mode = Mode::Extrinsic(ep);
                         self.rebuild_pmf(positions);
                         let pmf = self.pmf.as_ref().unwrap();
@@ -649,6 +724,8 @@ impl Strategy {
                             epoch,
                             novel: pmf.novel.clone(),
                             auxiliary: pmf.auxiliary.clone(),
+                            train_rmse_m: on_base,
+                            plateau: on_base > baseline_rmse_m,
                         });
                         return;
                     }
@@ -662,6 +739,18 @@ impl Strategy {
         } else {
             self.pmf = None;
         }
+    }
+
+    /// The episode stops at `max_epochs`: the learner returns to the
+    /// episode's best map (see [`Strategy::is_best_of_episode`]).
+    fn abandon(&mut self, epoch: u64, epochs: u64, novel: &[(usize, f64)]) {
+        self.abandoned = true;
+        self.events.push(StrategyEvent::ExtrinsicAbandoned {
+            epoch,
+            epochs,
+            still_novel: novel.iter().map(|n| n.0).collect(),
+            best: self.best.map(|(n, r, e)| (e, n, r)),
+        });
     }
 
     fn restart_history(&mut self) {

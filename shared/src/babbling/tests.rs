@@ -275,3 +275,59 @@ fn clamp_handles_nan() {
     clamp_to_limits(&mut q, &[[-1.0, 1.0], [0.0, 2.0], [-3.0, 3.0]]);
     assert_eq!(q, [1.0, 1.0, -3.0]);
 }
+
+/// An episode stopped at `max_epochs` leaves the learner with the map of
+/// its best validated epoch, not the last one.
+#[test]
+fn an_abandoned_episode_returns_to_its_best_map() {
+    use crate::strategy::{DemoVerdict, ExtrinsicParams, Mode};
+    let mut gb = setup(Signal::Probabilistic, true);
+    run(&mut gb, 60);
+    gb.set_extrinsic(ExtrinsicParams {
+        max_epochs: 6,
+        ..Default::default()
+    })
+    .unwrap();
+    // 1.2 m from the base: beyond the arm's 1 m reach, novel for good.
+    let far = [0.0, 1.2];
+    let e = dist(&fk(&gb.estimate(&far).unwrap()), &far);
+    assert!(matches!(
+        gb.judge_demo(&far, e).unwrap(),
+        DemoVerdict::Novel { .. }
+    ));
+    let mut best = None;
+    for k in 0..6 {
+        loop {
+            let q = gb.next_command().to_vec();
+            if gb.observe(&fk(&q)).unwrap().epoch_done {
+                break;
+            }
+        }
+        let mut errs: Vec<f64> = gb
+            .goals()
+            .iter()
+            .map(|g| dist(&fk(&gb.estimate(g).unwrap()), g))
+            .collect();
+        // The third epoch's validation is reported as the best one.
+        let scale = if k == 2 { 0.5 } else { 2.0 };
+        errs.iter_mut().for_each(|v| *v *= scale);
+        if k == 2 {
+            best = Some(gb.llm.clone());
+        }
+        let before = gb.llm.clone();
+        gb.end_epoch(&errs).unwrap();
+        if k < 5 {
+            assert!(
+                !matches!(gb.strategy().mode(), Mode::Intrinsic),
+                "epoch {k}"
+            );
+        } else {
+            assert_ne!(before, gb.llm, "the last epoch's map is dropped");
+        }
+    }
+    assert_eq!(*gb.strategy().mode(), Mode::Intrinsic);
+    assert_eq!(Some(&gb.llm), best.as_ref(), "back to the best epoch's map");
+    assert!(gb.take_events().iter().any(|e| e
+        .to_string()
+        .contains("returning to the episode's best map")));
+}

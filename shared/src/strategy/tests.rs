@@ -275,3 +275,113 @@ fn demo_checks() {
         .unwrap_err()
         .contains("outside the workspace"));
 }
+
+#[test]
+fn a_recovery_that_stops_improving_resumes_the_extrinsic_phase() {
+    let (mut s, mut pos) = setup(true);
+    demo(&mut s, &mut pos, &[0.95, 0.0], 0.2, 2);
+    let mut bad: Vec<f64> = vec![0.02; 8];
+    bad.push(0.1);
+    s.end_epoch(&pos, &bad, 3);
+    assert!(matches!(s.mode(), Mode::Recovering(_)));
+    s.take_events();
+    // baseline_epochs = 2: a plateau needs 4 recovery epochs, the last two
+    // no better on average than the two before.
+    for (e, v) in [(4, 0.030), (5, 0.025), (6, 0.020), (7, 0.020), (8, 0.020)] {
+        bad[..8].fill(v);
+        s.end_epoch(&pos, &bad, e);
+        assert!(
+            matches!(s.mode(), Mode::Recovering(_)),
+            "still falling at epoch {e}"
+        );
+    }
+    s.end_epoch(&pos, &bad, 9);
+    assert!(
+        matches!(s.mode(), Mode::Extrinsic(_)),
+        "20, 20 after 20, 20"
+    );
+    let ev = s.take_events();
+    assert!(
+        matches!(
+            ev[..],
+            [StrategyEvent::ExtrinsicResumed {
+                epoch: 9,
+                plateau: true,
+                ..
+            }]
+        ),
+        "{ev:?}"
+    );
+    assert!(ev[0].to_string().contains("stopped improving"));
+    // The level did not move: the next extrinsic epoch at 20 mm switches
+    // back again.
+    s.end_epoch(&pos, &bad, 10);
+    assert!(matches!(
+        s.mode(),
+        Mode::Recovering(Episode {
+            switch_backs: 2,
+            ..
+        })
+    ));
+}
+
+#[test]
+fn the_episode_best_is_fewest_novel_then_lowest_rmse() {
+    let (mut s, mut pos) = setup(true);
+    let ok: Vec<f64> = (1..=8).map(|k| k as f64 * 1e-3).collect();
+    assert!(!s.is_best_of_episode(&ok, 2), "no episode, no best");
+    demo(&mut s, &mut pos, &[0.95, 0.0], 0.2, 2);
+    let with = |last: f64, scale: f64| -> Vec<f64> {
+        let mut e: Vec<f64> = ok.iter().map(|v| v * scale).collect();
+        e.push(last);
+        e
+    };
+    // E_thr is 11.5 mm: the new goal at 100 mm is novel.
+    assert!(
+        s.is_best_of_episode(&with(0.1, 1.0), 3),
+        "the first is the best"
+    );
+    assert!(
+        !s.is_best_of_episode(&with(0.1, 1.1), 4),
+        "as many novel, higher RMSE"
+    );
+    assert!(
+        s.is_best_of_episode(&with(0.1, 0.9), 5),
+        "as many novel, lower RMSE"
+    );
+    // Nothing novel beats any RMSE with a goal novel.
+    assert!(s.is_best_of_episode(&with(0.011, 1.4), 6));
+    assert!(!s.is_best_of_episode(&with(0.1, 0.1), 7));
+}
+
+#[test]
+fn an_abandoned_episode_names_its_best_map() {
+    let (mut s, mut pos) = setup(true);
+    demo(&mut s, &mut pos, &[0.95, 0.0], 0.2, 2);
+    let mut errs: Vec<f64> = (1..=8).map(|k| k as f64 * 1e-3).collect();
+    errs.push(0.2);
+    for e in 3..=52 {
+        errs[8] = if e == 10 { 0.05 } else { 0.2 };
+        s.is_best_of_episode(&errs, e - 1);
+        s.end_epoch(&pos, &errs, e);
+    }
+    assert_eq!(s.mode(), &Mode::Intrinsic);
+    assert!(s.take_abandoned());
+    assert!(!s.take_abandoned(), "taken once");
+    let ev = s.take_events();
+    let abandoned = ev
+        .iter()
+        .find(|e| matches!(e, StrategyEvent::ExtrinsicAbandoned { .. }))
+        .expect("abandoned");
+    assert!(
+        matches!(
+            abandoned,
+            StrategyEvent::ExtrinsicAbandoned {
+                best: Some((9, 1, _)),
+                ..
+            }
+        ),
+        "{abandoned:?}"
+    );
+    assert!(abandoned.to_string().contains("best map (epoch 9"));
+}
