@@ -306,11 +306,11 @@ pub struct Strategy {
     /// 2·`baseline_epochs`; cleared at each switch-back).
     #[serde(skip)]
     recovery: VecDeque<f64>,
-    /// The episode's best validated epoch so far: (goals novel, RMSE over
-    /// G in metres, epoch count). Not checkpointed, like the learner's copy
-    /// of that map.
+    /// The episode's best validated epoch so far: (epoch count, goals
+    /// novel, RMSE over G in metres). Not checkpointed, like the learner's
+    /// copy of that map.
     #[serde(skip)]
-    best: Option<(usize, f64, u64)>,
+    best: Option<(u64, usize, f64)>,
     /// Set when an episode was stopped at `max_epochs`; taken by the learner.
     #[serde(skip)]
     abandoned: bool,
@@ -624,10 +624,10 @@ impl Strategy {
         let r = rmse(errors);
         let better = match self.best {
             None => true,
-            Some((n, b, _)) => novel < n || (novel == n && r < b),
+            Some((_, n, b)) => novel < n || (novel == n && r < b),
         };
         if better {
-            self.best = Some((novel, r, epoch));
+            self.best = Some((epoch, novel, r));
         }
         better
     }
@@ -749,7 +749,7 @@ impl Strategy {
             epoch,
             epochs,
             still_novel: novel.iter().map(|n| n.0).collect(),
-            best: self.best.map(|(n, r, e)| (e, n, r)),
+            best: self.best,
         });
     }
 

@@ -31,6 +31,19 @@ fn demo(s: &mut Strategy, pos: &mut Vec<Vec<f64>>, g: &[f64], e: f64, epoch: u64
     v
 }
 
+/// A novel goal 8 at epoch 2, then G_train at 20 mm at epoch 3: switched
+/// back, recovering. Returns the strategy, G and those errors.
+fn recovering() -> (Strategy, Vec<Vec<f64>>, Vec<f64>) {
+    let (mut s, mut pos) = setup(true);
+    demo(&mut s, &mut pos, &[0.95, 0.0], 0.2, 2);
+    let mut bad: Vec<f64> = vec![0.02; 8];
+    bad.push(0.1);
+    s.end_epoch(&pos, &bad, 3);
+    assert!(matches!(s.mode(), Mode::Recovering(_)));
+    s.take_events();
+    (s, pos, bad)
+}
+
 #[test]
 fn threshold_is_the_upper_inner_fence() {
     let (s, _) = setup(true);
@@ -186,13 +199,7 @@ fn deterioration_switches_back_and_recovery_resumes_or_ends() {
 
 #[test]
 fn recovery_ends_the_episode_once_nothing_is_novel_even_before_g_train_recovers() {
-    let (mut s, mut pos) = setup(true);
-    demo(&mut s, &mut pos, &[0.95, 0.0], 0.2, 2);
-    let mut bad: Vec<f64> = vec![0.02; 8];
-    bad.push(0.1);
-    s.end_epoch(&pos, &bad, 3);
-    assert!(matches!(s.mode(), Mode::Recovering(_)));
-    s.take_events();
+    let (mut s, pos, _) = recovering();
     // G_train (8 mm) is still above its level (5 mm) but below E_thr
     // (11.5 mm), and goal 8 is no longer novel.
     let mut still: Vec<f64> = vec![0.008; 8];
@@ -278,13 +285,7 @@ fn demo_checks() {
 
 #[test]
 fn a_recovery_that_stops_improving_resumes_the_extrinsic_phase() {
-    let (mut s, mut pos) = setup(true);
-    demo(&mut s, &mut pos, &[0.95, 0.0], 0.2, 2);
-    let mut bad: Vec<f64> = vec![0.02; 8];
-    bad.push(0.1);
-    s.end_epoch(&pos, &bad, 3);
-    assert!(matches!(s.mode(), Mode::Recovering(_)));
-    s.take_events();
+    let (mut s, pos, mut bad) = recovering();
     // baseline_epochs = 2: a plateau needs 4 recovery epochs, the last two
     // no better on average than the two before.
     for (e, v) in [(4, 0.030), (5, 0.025), (6, 0.020), (7, 0.020), (8, 0.020)] {
