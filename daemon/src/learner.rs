@@ -140,15 +140,27 @@ impl Learner {
         }
     }
 
+    /// The OARBF the branches feed, if the learner has one.
+    pub fn net(&self) -> Option<&babble::oarbf::Oarbf> {
+        match self {
+            Learner::Single(_) => None,
+            Learner::Assoc(a) => Some(a.net()),
+            Learner::Branching(b) => b.net(),
+        }
+    }
+
     pub fn units(&self) -> usize {
-        self.assoc().map_or(0, |a| a.net().units())
+        self.net().map_or(0, |n| n.units())
     }
 
     pub fn encode(&self) -> Result<Vec<u8>, PersistError> {
         match self {
             Learner::Single(gb) => persist::encode(Kind::GoalBabbling, gb),
             Learner::Assoc(a) => persist::encode(Kind::AssociativeGb, a),
-            Learner::Branching(b) => persist::encode(Kind::BranchingGb, b),
+            Learner::Branching(b) => match b.net() {
+                Some(net) => persist::encode(Kind::BranchingNet, &(b, net)),
+                None => persist::encode(Kind::BranchingGb, b),
+            },
         }
     }
 
@@ -157,6 +169,11 @@ impl Learner {
         let kind = persist::kind_of(bytes);
         if kind == Some(Kind::AssociativeGb as u32) {
             Ok(Learner::Assoc(persist::decode(Kind::AssociativeGb, bytes)?))
+        } else if kind == Some(Kind::BranchingNet as u32) {
+            let (mut b, net): (BranchingGb, babble::oarbf::Oarbf) =
+                persist::decode(Kind::BranchingNet, bytes)?;
+            b.restore_net(net);
+            Ok(Learner::Branching(b))
         } else if kind == Some(Kind::BranchingGb as u32) {
             Ok(Learner::Branching(persist::decode(
                 Kind::BranchingGb,

@@ -3,10 +3,12 @@
 //! forwards demo and control requests to the loop over bounded channels.
 //!
 //! Solvers: the LLM of a branch (a direct inverse: one evaluation, one
-//! solution branch, no forward model) and, with an associative learner, the
-//! OARBF through its output-feedback loop (Fig. 5.1.2): IK from a previous
-//! posture, FK from a starting position. The default solver is the OARBF
-//! when there is one, else the active branch's LLM.
+//! solution branch, no forward model) and, with an OARBF, the net through
+//! its output-feedback loop (Fig. 5.1.2): IK from a previous posture, FK
+//! from a starting position. The default: with branches the learner found
+//! itself, the LLM of the branch that reaches the target best (anchored
+//! and checked against the observed samples), whether or not they feed an
+//! OARBF; else the OARBF when there is one, else the active branch's LLM.
 
 use crate::learner::Learner;
 use anyhow::{anyhow, Result};
@@ -119,7 +121,7 @@ impl Model {
                         }
                     })
                     .collect();
-                (branches, b.active(), None)
+                (branches, b.active(), b.net().map(|n| Arc::new(n.clone())))
             }
             Learner::Assoc(a) => {
                 let keep = prev.filter(|p| p.branches.len() == a.branches().len());
@@ -312,6 +314,9 @@ fn ik(model: &Model, v: Valid, s: &mut Scratches) -> KinematicsAnswer {
             )
         }
         (solver::LLM, _) => None,
+        // With branches found by the learner, the default is the LLM of
+        // the branch that reaches x best (docs/design-choices.md).
+        (solver::DEFAULT, _) if model.chooser.is_some() => None,
         (_, net) => net.as_deref(),
     };
     if track > 0 && use_net.is_none() {
@@ -334,25 +339,22 @@ fn ik(model: &Model, v: Valid, s: &mut Scratches) -> KinematicsAnswer {
                 },
                 |b| b as usize,
             );
-            if model.branches[b]
-                .llm
-                .predict_into(x, &mut s.q[..m], &mut s.llm)
-                .is_err()
+            // Anchored on the branch's sample observed nearest to x.
+            if babble::anchors::anchored_into(
+                &model.branches[b].llm,
+                model.anchors.as_ref().map(|(_, a, _)| &**a),
+                b as u16,
+                x,
+                &mut s.q[..m],
+                &mut s.start[..m],
+                &mut s.llm,
+            )
+            .is_err()
             {
                 return kin_answer(answer::REJECTED, "target has the wrong dimension");
             }
-            // Anchored on the branch's sample observed nearest to x.
             a.branch = b as u32;
             if let Some((_, anchors, check)) = &model.anchors {
-                if let Some((xa, qa, _)) = anchors.nearest(x, b as u16) {
-                    if model.branches[b]
-                        .llm
-                        .predict_into(xa, &mut s.start[..m], &mut s.llm)
-                        .is_ok()
-                    {
-                        babble::anchors::shift(&mut s.q[..m], qa, &s.start[..m]);
-                    }
-                }
                 // The default answer is checked against the observed
                 // samples; a branch asked for by name is answered as is.
                 if branch.is_none() {

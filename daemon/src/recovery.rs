@@ -44,6 +44,13 @@ pub fn recover_state(
             r.snapshot.display(),
             s.scenario.display()
         ),
+        (Learner::Branching(b), o) if b.net().is_some() != o.is_some() => bail!(
+            "{} holds a learner that opens its own branches {} an OARBF, but {} {} [oarbf] section; use the scenario it was learned with, or move the state directory aside to start afresh",
+            r.snapshot.display(),
+            if b.net().is_some() { "with" } else { "without" },
+            s.scenario.display(),
+            if o.is_some() { "has an" } else { "has no" }
+        ),
         (Learner::Assoc(_), None) => bail!(
             "{} holds an associative learner (OARBF, solution branches), but {} has no [oarbf] section; use the scenario it was learned with, or move the state directory aside to start afresh",
             r.snapshot.display(),

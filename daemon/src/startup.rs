@@ -34,11 +34,38 @@ pub fn query_params(sc: &Scenario) -> babble::oarbf::QueryParams {
     sc.oarbf.as_ref().map(|o| o.query).unwrap_or_default()
 }
 
-/// A fresh learner (x_home: observed at the start posture, m): associative
-/// Goal Babbling when the scenario has `[oarbf]` (its first branch, or one
-/// named "home" at the scenario's home posture), else plain Goal Babbling.
+/// A fresh learner (x_home: observed at the start posture, m): Goal
+/// Babbling that opens its own branches when the scenario has
+/// `[discovery]` (all of them feeding an OARBF if it also has `[oarbf]`),
+/// associative Goal Babbling when it has `[oarbf]` alone (its first
+/// branch, or one named "home" at the scenario's home posture), else plain
+/// Goal Babbling.
 pub fn new_learner(sc: &Scenario, x_home: &[f64]) -> Result<Learner> {
     let seed = babble::seeds::run(sc.seed, sc.learning.signal, 0);
+    if let Some(d) = &sc.discovery {
+        let mut b = BranchingGb::new(
+            sc.learning.clone(),
+            d.clone(),
+            sc.robot.limits().to_vec(),
+            &sc.home,
+            x_home,
+            sc.train.clone(),
+            seed,
+        )?;
+        if let Some(o) = &sc.oarbf {
+            b.attach_net(&sc.workspace, o.beta_x, o.beta_q)?;
+        }
+        tracing::info!(
+            "branch discovery: up to {} branches, opened by the learner itself ([discovery]){}",
+            d.max_branches,
+            b.net().map_or(String::new(), |n| format!(
+                "; every branch feeds the OARBF (beta_x {}, beta_q {})",
+                n.beta_x(),
+                n.beta_q()
+            ))
+        );
+        return Ok(Learner::Branching(b));
+    }
     if let Some(o) = &sc.oarbf {
         let name = sc
             .branches
@@ -62,22 +89,6 @@ pub fn new_learner(sc: &Scenario, x_home: &[f64]) -> Result<Learner> {
             a.net().beta_q()
         );
         return Ok(Learner::Assoc(a));
-    }
-    if let Some(d) = &sc.discovery {
-        let b = BranchingGb::new(
-            sc.learning.clone(),
-            d.clone(),
-            sc.robot.limits().to_vec(),
-            &sc.home,
-            x_home,
-            sc.train.clone(),
-            seed,
-        )?;
-        tracing::info!(
-            "branch discovery: up to {} branches, opened by the learner itself ([discovery])",
-            d.max_branches
-        );
-        return Ok(Learner::Branching(b));
     }
     let (gb, added) = GoalBabbling::new(
         sc.learning.clone(),
@@ -109,8 +120,7 @@ pub fn changed_parameters(learner: &Learner, sc: &Scenario) -> Vec<String> {
             }
         }
     }
-    if let (Some(a), Some(o)) = (learner.assoc(), &sc.oarbf) {
-        let net = a.net();
+    if let (Some(net), Some(o)) = (learner.net(), &sc.oarbf) {
         let beta_q = o.beta_q.unwrap_or(babble::oarbf::eq_5_2_beta_q(
             net.input_dim(),
             net.joints(),

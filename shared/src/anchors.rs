@@ -20,6 +20,7 @@
 //! allocate in steady state.
 
 use crate::cells::CellStore;
+use crate::llm::{Llm, LlmError, Scratch};
 use crate::stats::distance as dist;
 use serde::{Deserialize, Serialize};
 
@@ -119,6 +120,28 @@ pub fn shift(out: &mut [f64], q_a: &[f64], g_xa: &[f64]) {
     for ((o, t), a) in out.iter_mut().zip(g_xa).zip(q_a) {
         *o += a - t;
     }
+}
+
+/// Branch `branch`'s answer for `x` (m) from its map `llm`, anchored on
+/// its sample (x_a, q_a) observed nearest to x within two cells:
+/// q_a + g(x) − g(x_a) into `out` (rad, unclamped; the caller clamps);
+/// g(x) when there is no such sample or no `anchors`. `g_xa`: scratch of
+/// `out`'s length. Allocates nothing.
+pub fn anchored_into(
+    llm: &Llm,
+    anchors: Option<&Anchors>,
+    branch: u16,
+    x: &[f64],
+    out: &mut [f64],
+    g_xa: &mut [f64],
+    s: &mut Scratch,
+) -> Result<(), LlmError> {
+    llm.predict_into(x, out, s)?;
+    if let Some((xa, qa, _)) = anchors.and_then(|a| a.nearest(x, branch)) {
+        llm.predict_into(xa, g_xa, s)?;
+        shift(out, qa, g_xa);
+    }
+    Ok(())
 }
 
 #[cfg(test)]

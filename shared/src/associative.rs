@@ -199,28 +199,30 @@ impl AssociativeGb {
     }
 
     fn feed(&mut self) -> Result<(), AssociativeError> {
-        let net = &mut self.net;
-        let mut err = None;
-        self.branches[self.active]
-            .gb
-            .drain_sample_log(|x, q, w, inserted| {
-                if err.is_some() {
-                    return;
-                }
-                let r = if inserted {
-                    net.add_unit(x, q).and_then(|_| net.train(x, q, w))
-                } else {
-                    net.train(x, q, w)
-                };
-                if let Err(e) = r {
-                    err = Some(e);
-                }
-            });
-        match err {
-            Some(e) => Err(e.into()),
-            None => Ok(()),
-        }
+        Ok(feed_net(&mut self.branches[self.active].gb, &mut self.net)?)
     }
+}
+
+/// `gb`'s training steps since the last call (its sample log), into `net`
+/// by parameter sharing (§5.2): a unit first where the LLM inserted a
+/// prototype, then the gradient step with the sample's weight. Stops at
+/// the first error; the log is drained either way.
+pub(crate) fn feed_net(gb: &mut GoalBabbling, net: &mut Oarbf) -> Result<(), OarbfError> {
+    let mut err = None;
+    gb.drain_sample_log(|x, q, w, inserted| {
+        if err.is_some() {
+            return;
+        }
+        let r = if inserted {
+            net.add_unit(x, q).and_then(|_| net.train(x, q, w))
+        } else {
+            net.train(x, q, w)
+        };
+        if let Err(e) = r {
+            err = Some(e);
+        }
+    });
+    err.map_or(Ok(()), Err)
 }
 
 #[cfg(test)]

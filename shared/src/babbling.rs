@@ -43,6 +43,8 @@ pub enum BabbleError {
     NoPendingCommand,
     #[error("expected {expected} validation errors (one per training goal), got {got}")]
     ValidationCount { expected: usize, got: usize },
+    #[error("OARBF: {0}")]
+    Net(#[from] crate::oarbf::OarbfError),
 }
 
 /// Joint limits (radians), one [lo, hi] pair per joint.

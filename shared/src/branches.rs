@@ -13,6 +13,8 @@
 //!   goals unreached and damped, room for a branch → open one at a posture
 //!       the arm observed near the worst of them (PostureMemory)
 //!   next active branch: drawn ∝ squared error on the goals it owns
+//! every sample and replay of b, with an OARBF attached: into the net
+//!   (a unit per prototype any branch's LLM inserts, one per new home)
 //! IK: the branch whose recorded errors on the nearest goals are smallest
 //! ```
 //!
@@ -23,6 +25,7 @@
 use crate::anchors::Anchors;
 use crate::babbling::{BabbleError, GoalBabbling, Limits, StepOutcome};
 use crate::llm::{LlmError, Scratch};
+use crate::oarbf::Oarbf;
 use crate::params::LearningParams;
 use crate::posture_memory::PostureMemory;
 use crate::rng::Rng;
@@ -386,6 +389,11 @@ pub struct BranchingGb {
     /// Epoch when a frontier last grew.
     last_growth: u64,
     events: Vec<BranchEvent>,
+    /// The OARBF every branch feeds ([`attach_net`](Self::attach_net)).
+    /// Not in this struct's serialised form: a state file stores it next
+    /// to it, so files without a net keep their layout.
+    #[serde(skip)]
+    net: Option<Box<Oarbf>>,
 }
 
 impl BranchingGb {
@@ -436,6 +444,7 @@ impl BranchingGb {
             near: Vec::new(),
             last_growth: 0,
             events: Vec::new(),
+            net: None,
             goals,
         };
         let refs: Vec<&[f64]> = s.goals.iter().map(|g| g.as_slice()).collect();
@@ -574,7 +583,63 @@ impl BranchingGb {
                 *t += 1;
             }
         }
+        self.feed_net()?;
         Ok(out)
+    }
+
+    /// One OARBF fed by every branch (SPEC §3.6, Appendix .4): the net gets
+    /// its first unit at branch 0's home (x_home, q_home), a unit whenever
+    /// any branch's LLM inserts a prototype (parameter sharing, §5.2) or a
+    /// branch is opened (at its home), and a gradient step on every
+    /// training sample and OEMR replay of the exploring branch. Task bounds
+    /// in metres; βq = Eq. 5.2's (n/m)·βx unless given. Only before the
+    /// first sample.
+    pub fn attach_net(
+        &mut self,
+        task_bounds: &[[f64; 2]],
+        beta_x: f64,
+        beta_q: Option<f64>,
+    ) -> Result<(), BabbleError> {
+        if self.samples() > 0 || self.branches.len() > 1 {
+            return Err(BabbleError::Setup(
+                "the OARBF can only be attached before the learner has learned anything".into(),
+            ));
+        }
+        let (q, x) = self.home(0);
+        let mut net = Oarbf::new(task_bounds, &self.limits, x, q, beta_x, self.params.eta)?;
+        if let Some(b) = beta_q {
+            net.set_beta_q(b)?;
+        }
+        self.restore_net(net);
+        Ok(())
+    }
+
+    /// Puts back the net of a saved learner (see [`net`](Self::net)).
+    pub fn restore_net(&mut self, net: Oarbf) {
+        for b in &mut self.branches {
+            b.gb.set_sample_log(true);
+            if let Some(s) = b.snapshot.as_mut() {
+                s.0.set_sample_log(true);
+            }
+        }
+        self.net = Some(Box::new(net));
+    }
+
+    /// The OARBF all branches feed, if one is attached.
+    pub fn net(&self) -> Option<&Oarbf> {
+        self.net.as_deref()
+    }
+
+    /// The exploring branch's training steps since the last call, into the
+    /// net (a unit first where its LLM inserted a prototype).
+    fn feed_net(&mut self) -> Result<(), BabbleError> {
+        let Some(net) = self.net.as_deref_mut() else {
+            return Ok(());
+        };
+        Ok(crate::associative::feed_net(
+            &mut self.branches[self.active].gb,
+            net,
+        )?)
     }
 
     /// The goals the active branch is validated on at the epoch end, in
@@ -591,6 +656,7 @@ impl BranchingGb {
     pub fn end_epoch(&mut self, errors: &[f64]) -> Result<(), BabbleError> {
         let a = self.active;
         self.branches[a].gb.end_epoch(errors)?;
+        self.feed_net()?;
         self.epoch += 1;
         let g = self.goals.len();
         let reach = self.bp.reach_m;
@@ -657,6 +723,7 @@ impl BranchingGb {
         let b = &mut self.branches[a];
         if now > self.bp.blowup_factor * then && now > self.bp.reach_m {
             let (gb, err) = (**b.snapshot.as_ref().expect("a finite RMSE has a snapshot")).clone();
+            // The net keeps what the branch taught it since the snapshot.
             b.gb = gb;
             b.err = err;
             b.reseeds += 1;
@@ -799,6 +866,10 @@ impl BranchingGb {
             crate::seeds::branch(self.seed, k),
         )?;
         self.push(gb, &q_home, &x_home, Some(goal));
+        if let Some(net) = self.net.as_deref_mut() {
+            net.add_unit(&x_home, &q_home)?;
+            self.branches[k].gb.set_sample_log(true);
+        }
         self.last_open = self.epoch;
         self.last_growth = self.epoch;
         self.events.push(BranchEvent::Opened {
@@ -901,10 +972,6 @@ impl BranchingGb {
         out: &mut [f64],
         s: &mut Scratch,
     ) -> Result<(), LlmError> {
-        let gb = &self.branches[b].gb;
-        let Some((xa, qa, _)) = self.anchors.nearest(x, b as u16) else {
-            return gb.estimate_into(x, out, s);
-        };
         let mut stack = [0.0; 32];
         let mut heap = Vec::new();
         let g_xa = if out.len() <= stack.len() {
@@ -913,9 +980,8 @@ impl BranchingGb {
             heap.resize(out.len(), 0.0);
             &mut heap[..]
         };
-        gb.llm().predict_into(x, out, s)?;
-        gb.llm().predict_into(xa, g_xa, s)?;
-        crate::anchors::shift(out, qa, g_xa);
+        let llm = self.branches[b].gb.llm();
+        crate::anchors::anchored_into(llm, Some(&self.anchors), b as u16, x, out, g_xa, s)?;
         crate::babbling::clamp_to_limits(out, &self.limits);
         Ok(())
     }
@@ -957,6 +1023,7 @@ impl BranchingGb {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::oarbf::Query;
     use crate::selection::Signal;
 
     /// A 3-link planar arm, links 0.4 / 0.3 / 0.3 m, every joint within ±60°.
@@ -1026,6 +1093,11 @@ mod tests {
 
     fn run_branching(goals: Vec<Vec<f64>>, epochs: usize) -> BranchingGb {
         let mut bg = learner(goals);
+        run_epochs(&mut bg, epochs);
+        bg
+    }
+
+    fn run_epochs(bg: &mut BranchingGb, epochs: usize) {
         for _ in 0..epochs {
             loop {
                 let q = bg.next_command().to_vec();
@@ -1038,7 +1110,98 @@ mod tests {
             let errs = validate(bg.validation_goals(), |g| bg.branch(a).estimate(g).unwrap());
             bg.end_epoch(&errs).unwrap();
         }
-        bg
+    }
+
+    /// Every branch feeds one OARBF (SPEC §3.6): a unit per LLM prototype
+    /// of every branch (parameter sharing; a branch's first one at its
+    /// home), the net only listens (the branches learn exactly as without
+    /// it), and it survives a save and restore with the learner.
+    #[test]
+    fn every_branch_found_feeds_the_net() {
+        let goals = whole_region_goals();
+        let bounds = [[-1.1, 1.1], [-1.1, 1.1]];
+        let mut bg = learner(goals.clone());
+        bg.attach_net(&bounds, 20.0, None).unwrap();
+        assert_eq!(bg.net().unwrap().units(), 1);
+        assert_eq!(
+            bg.net().unwrap().beta_q(),
+            crate::oarbf::eq_5_2_beta_q(2, 3, 20.0)
+        );
+        let mut plain = learner(goals);
+        let (mut opened, mut rolled) = (0, 0);
+        for _ in 0..15 {
+            run_epochs(&mut bg, 10);
+            run_epochs(&mut plain, 10);
+            for e in bg.take_events() {
+                match e {
+                    BranchEvent::Opened { .. } => opened += 1,
+                    BranchEvent::RolledBack { .. } => rolled += 1,
+                    BranchEvent::Damped { .. } => {}
+                }
+            }
+        }
+        assert!(opened >= 1, "no branch opened");
+        assert_eq!(bg.branch_count(), plain.branch_count());
+        for b in 0..bg.branch_count() {
+            assert_eq!(bg.branch(b).llm(), plain.branch(b).llm(), "branch {b}");
+        }
+        let prototypes: usize = (0..bg.branch_count())
+            .map(|b| bg.branch(b).llm().len())
+            .sum();
+        let units = bg.net().unwrap().units();
+        // A branch that returns to its snapshot drops prototypes; the net
+        // keeps the units they made.
+        if rolled == 0 {
+            assert_eq!(units, prototypes);
+        } else {
+            assert!(
+                units >= prototypes,
+                "{units} units, {prototypes} prototypes"
+            );
+        }
+        // The net learned the arm: its IK loop from branch 0's home lands
+        // near goals close to that home.
+        let mut qy = Query::new(crate::oarbf::QueryParams::default(), 5, units);
+        let (q0, x0) = bg.home(0);
+        let (q0, x0) = (q0.to_vec(), x0.to_vec());
+        let near: Vec<&Vec<f64>> = bg.goals().iter().filter(|g| dist(g, &x0) < 0.25).collect();
+        let (mut q, mut xh) = (vec![0.0; 3], vec![0.0; 2]);
+        let errs: Vec<f64> = near
+            .iter()
+            .map(|g| {
+                qy.ik(bg.net().unwrap(), g, &q0, &mut q, &mut xh).unwrap();
+                crate::babbling::clamp_to_limits(&mut q, LIM.as_ref());
+                dist(&fk(&q), g)
+            })
+            .collect();
+        // Coarse (96 units after 150 epochs: 3-link arm, βx 1-200 alike),
+        // but well inside the home posture's own distance to the goals.
+        let from_home: Vec<f64> = near.iter().map(|g| dist(g, &x0)).collect();
+        assert!(
+            rmse(&errs) < 0.6 * rmse(&from_home),
+            "net IK RMSE {:.1} mm near home, the home posture {:.1} mm",
+            rmse(&errs) * 1e3,
+            rmse(&from_home) * 1e3
+        );
+        // Attached only to a fresh learner.
+        assert!(bg.attach_net(&bounds, 20.0, None).is_err());
+        // Saved and restored (the net stored next to the learner): equal,
+        // and it goes on learning the same way.
+        // (Compared as saved: the net's query buffers are not state.)
+        let saved = |b: &BranchingGb| {
+            bincode::serde::encode_to_vec((b, b.net().unwrap()), bincode::config::standard())
+                .unwrap()
+        };
+        let bytes = saved(&bg);
+        let ((mut back, net), _): ((BranchingGb, Oarbf), _) =
+            bincode::serde::decode_from_slice(&bytes, bincode::config::standard()).unwrap();
+        assert!(back.net().is_none());
+        back.restore_net(net);
+        assert_eq!(saved(&back), bytes);
+        run_epochs(&mut bg, 3);
+        run_epochs(&mut back, 3);
+        assert_eq!(saved(&back), saved(&bg));
+        assert_ne!(saved(&bg), bytes, "3 more epochs changed nothing");
     }
 
     /// The point of branch discovery: over the whole region of an arm with

@@ -27,6 +27,9 @@ pub enum Kind {
     AssociativeGb = 2,
     /// Goal Babbling with branches it opens itself (`[discovery]`).
     BranchingGb = 3,
+    /// The same with the OARBF every branch feeds (`[discovery]` and
+    /// `[oarbf]`): the learner, then the net.
+    BranchingNet = 4,
 }
 
 /// The kind recorded in a state file's header, if it has a whole one.

@@ -37,6 +37,9 @@ pub struct RunResult {
     /// Goals whose best error stayed above the reach threshold: (goal
     /// index, best error in metres).
     pub unreached: Vec<(usize, f64)>,
+    /// With `[discovery]` and `[oarbf]`: the units of the OARBF every
+    /// branch fed; 0 without a net.
+    pub net_units: usize,
 }
 
 /// What the runner's robot observes at posture `q` (rad): its FK (m), plus
@@ -113,6 +116,10 @@ pub fn learn_branching(
         seed,
     )
     .expect("scenario was validated");
+    if let Some(o) = &sc.oarbf {
+        bg.attach_net(&sc.workspace, o.beta_x, o.beta_q)
+            .expect("scenario was validated");
+    }
     let mut obs_rng = babble::seeds::observation(seed);
     let noisy = sc.noise_m > 0.0;
     let n = sc.robot.dim();
@@ -222,6 +229,7 @@ pub fn learn_branching(
         damped,
         rollbacks,
         unreached,
+        net_units: bg.net().map_or(0, |n| n.units()),
     };
     (r, bg)
 }
@@ -286,6 +294,7 @@ pub fn learn_one(
         damped: 0,
         rollbacks: 0,
         unreached: Vec::new(),
+        net_units: 0,
     };
     (r, gb)
 }
@@ -314,6 +323,10 @@ pub struct SignalSummary {
     /// Per run: the goals never reached below the reach threshold, as
     /// (goal index, best error in metres).
     pub runs_unreached: Vec<Vec<(usize, f64)>>,
+    /// With `[discovery]` and `[oarbf]`: the units of the net the branches
+    /// fed, per run.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub runs_net_units: Vec<usize>,
     /// Per-epoch mean over runs.
     pub curve_val_rmse_m: Vec<f64>,
     pub curve_test_rmse_m: Vec<f64>,
@@ -433,6 +446,7 @@ pub fn run_experiment(
                 runs_damped: rs.iter().map(|r| r.damped).collect(),
                 runs_rollbacks: rs.iter().map(|r| r.rollbacks).collect(),
                 runs_unreached: rs.iter().map(|r| r.unreached.clone()).collect(),
+                runs_net_units: rs.iter().map(|r| r.net_units).filter(|&u| u > 0).collect(),
                 curve_val_rmse_m: mean_curve(rs, |r| &r.curve_val),
                 curve_test_rmse_m: mean_curve(rs, |r| &r.curve_test),
                 goal_errors_mean_m: (0..goals)

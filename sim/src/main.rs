@@ -175,8 +175,11 @@ fn main() -> Result<()> {
             quiet,
         } => {
             let sc = Scenario::load(&scenario)?;
-            let demo_mode = !sc.demos.is_empty() || sc.oarbf.is_some();
-            if sc.oarbf.is_some() && epochs.is_some() {
+            // [oarbf] with given [[branches]]: the associative runner; with
+            // [discovery] the branches found feed the net in the plain one.
+            let assoc = sc.oarbf.is_some() && sc.discovery.is_none();
+            let demo_mode = !sc.demos.is_empty() || assoc;
+            if assoc && epochs.is_some() {
                 bail!(
                     "--epochs does not apply to {}: its [[branches]] epochs set the schedule",
                     scenario.display()
@@ -220,7 +223,7 @@ fn main() -> Result<()> {
                     sc.x_home
                 );
             }
-            if sc.oarbf.is_some() {
+            if assoc {
                 let report = babble_sim::assoc::run_assoc_experiment(
                     &sc,
                     signals[0],

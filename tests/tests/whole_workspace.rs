@@ -51,6 +51,28 @@ fn ik_error(prefix: &str, g: [f64; 2]) -> (f64, u64) {
     )
 }
 
+/// babbled started again in lockstep on `state`, and its first status at
+/// `epoch` or later (the learner it resumed).
+fn restarted(
+    scenario: &str,
+    prefix: &str,
+    state: &std::path::Path,
+    log: &std::path::Path,
+    epoch: u64,
+) -> (Proc, babble_protocol::Status) {
+    let d = Proc(
+        daemon_with_sim(scenario, prefix, state)
+            .arg("--lockstep")
+            .stderr(std::fs::File::create(log).unwrap())
+            .spawn()
+            .unwrap(),
+    );
+    let st = Client::new(prefix)
+        .status_where(Duration::from_secs(60), |s| s.epoch >= epoch)
+        .expect("no status after the restart");
+    (d, st)
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -166,17 +188,9 @@ fn planar10_60deg_whole_lockstep_opens_branches_answers_both_sides_and_reports_r
         "no branch opened in the log"
     );
     // A restart resumes the same learner: its branches and epochs.
-    let d = Proc(
-        daemon_with_sim(SCENARIO, &prefix, &state)
-            .arg("--lockstep")
-            .stderr(std::fs::File::create(dir.path().join("again.log")).unwrap())
-            .spawn()
-            .unwrap(),
-    );
     drop(c);
-    let again = Client::new(&prefix)
-        .status_where(Duration::from_secs(60), |s| s.epoch >= st.epoch)
-        .expect("no status after the restart");
+    let log = dir.path().join("again.log");
+    let (d, again) = restarted(SCENARIO, &prefix, &state, &log, st.epoch);
     assert!(
         again.branches >= st.branches,
         "{} branches before, {} after",
@@ -184,4 +198,117 @@ fn planar10_60deg_whole_lockstep_opens_branches_answers_both_sides_and_reports_r
         again.branches
     );
     assert!(d.terminate().success());
+}
+
+/// The same layout with an `[oarbf]` section: every branch the learner
+/// opens feeds one OARBF. The net answers FK (which no LLM can) and the
+/// feedback-loop IK on request, the default IK stays the LLM of the
+/// branch that reaches the target best, and the net comes back with the
+/// learner after a restart; a scenario without `[oarbf]` is refused for
+/// that state, clearly.
+#[test]
+fn planar10_60deg_whole_with_oarbf_every_branch_feeds_the_net() {
+    let dir = TempDir::new("whole-net");
+    let prefix = unique_prefix("whole-net");
+    let state = dir.path().join("state");
+    let text = std::fs::read_to_string(babble_tests::workspace().join(SCENARIO)).unwrap();
+    let scenario = dir.path().join("whole-net.toml");
+    std::fs::write(&scenario, format!("{text}\n[oarbf]\nbeta_x = 20.0\n")).unwrap();
+    let scenario = scenario.to_str().unwrap();
+    let d = Proc(
+        daemon_with_sim(scenario, &prefix, &state)
+            .arg("--lockstep")
+            .stderr(std::fs::File::create(dir.path().join("babbled.log")).unwrap())
+            .spawn()
+            .unwrap(),
+    );
+    let c = Client::new(&prefix);
+    let st = c
+        .status_where(Duration::from_secs(400), |s| {
+            s.epoch >= 60 && s.branches >= 2
+        })
+        .expect("no second branch within 400 s");
+    assert!(babblectl(&prefix, &["pause"]).status.success());
+    std::thread::sleep(Duration::from_millis(300));
+    let sj = babblectl_json(&prefix, &["status"]);
+    let units = sj["units"].as_u64().unwrap();
+    // One unit per prototype of every branch: more than the exploring
+    // branch's own.
+    assert!(
+        units > sj["prototypes"].as_u64().unwrap(),
+        "{units} units with {} branches: {sj}",
+        st.branches
+    );
+    let g = goals(&prefix);
+    let (mut fk_err, mut from_home) = (Vec::new(), Vec::new());
+    let x_home = fk(&[
+        -0.215294, 0.212231, -0.366270, -0.387650, 0.013406, -0.442421, -0.382868, -0.502090,
+        -0.057944, -0.293337,
+    ]);
+    for p in g.iter().step_by(8) {
+        let (a, b) = (p[0].to_string(), p[1].to_string());
+        // Default IK: the LLM of the branch that reaches p best.
+        let ans = babblectl_json(&prefix, &["ik", "--", &a, &b]);
+        assert_eq!(ans["solver"], "llm", "{ans}");
+        // The OARBF's feedback loop on request.
+        let net = babblectl_json(&prefix, &["ik", "--solver", "oarbf", "--", &a, &b]);
+        assert_eq!(
+            (net["status"].as_str(), net["solver"].as_str()),
+            (Some("ok"), Some("oarbf")),
+            "{net}"
+        );
+        // FK of the default answer's posture, against the arm's own.
+        let q: Vec<String> = ans["q"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.to_string())
+            .collect();
+        let qf: Vec<f64> = ans["q"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        let mut args = vec!["fk", "--"];
+        args.extend(q.iter().map(|s| s.as_str()));
+        let f = babblectl_json(&prefix, &args);
+        assert_eq!(f["status"], "ok", "{f}");
+        let (xt, xp) = (
+            fk(&qf),
+            [f["x"][0].as_f64().unwrap(), f["x"][1].as_f64().unwrap()],
+        );
+        fk_err.push(((xt[0] - xp[0]).powi(2) + (xt[1] - xp[1]).powi(2)).sqrt());
+        from_home.push(((xt[0] - x_home[0]).powi(2) + (xt[1] - x_home[1]).powi(2)).sqrt());
+    }
+    let (me, mh) = (median(fk_err.clone()), median(from_home));
+    eprintln!("net FK median error {:.1} mm over {} postures ({units} units, {} branches); x_home median {:.1} mm away", me * 1e3, fk_err.len(), st.branches, mh * 1e3);
+    assert!(
+        me < 0.5 * mh,
+        "net FK median error {:.1} mm, x_home {:.1} mm",
+        me * 1e3,
+        mh * 1e3
+    );
+    assert!(d.terminate().success());
+    // The net is saved with the learner and comes back with it.
+    drop(c);
+    let log = dir.path().join("again.log");
+    let (d, again) = restarted(scenario, &prefix, &state, &log, st.epoch);
+    assert!(
+        again.units as u64 >= units,
+        "{} units after, {units} before",
+        again.units
+    );
+    assert!(d.terminate().success());
+    // That state with the scenario that has no [oarbf]: refused, saying so.
+    let out = daemon_with_sim(SCENARIO, &prefix, &state)
+        .arg("--lockstep")
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("with an OARBF") && err.contains("has no [oarbf] section"),
+        "{err}"
+    );
 }

@@ -118,8 +118,8 @@ impl Scenario {
             .discovery
             .as_ref()
             .map(|d| learning::discovery(d, learning.radius, &mut p));
-        if discovery.is_some() && (f.oarbf.is_some() || !f.branches.is_empty()) {
-            p.push("[discovery] cannot be combined with [oarbf] or [[branches]]: discovery opens its branches itself");
+        if discovery.is_some() && !f.branches.is_empty() {
+            p.push("[discovery] cannot be combined with [[branches]]: discovery opens its branches itself (an [oarbf] section is allowed: every branch found feeds it)");
         }
         p.bail(path)?;
         let mut train = f.goals.train;
@@ -190,9 +190,18 @@ eta = 0.2
         assert!(e.contains("branches.reach_m = -1"), "{e}");
         let e = problems(&format!("{GOOD}[discovery]\nbogus = 1\n"));
         assert!(e.contains("bogus"), "{e}");
-        let e = problems(&format!("{GOOD}[discovery]\n[oarbf]\nbeta_x = 5.0\n"));
+        // Discovered branches may feed an OARBF; given ones are refused.
+        let both = Scenario::parse(
+            &format!("{GOOD}[discovery]\n[oarbf]\nbeta_x = 5.0\n"),
+            "t.toml",
+        )
+        .unwrap();
+        assert!(both.discovery.is_some() && both.oarbf.is_some());
+        let e = problems(&format!(
+            "{GOOD}[discovery]\n[oarbf]\nbeta_x = 5.0\n[[branches]]\nname = \"b\"\nhome = [0.1, 0.2]\nepochs = 3\n"
+        ));
         assert!(
-            e.contains("[discovery] cannot be combined with [oarbf]"),
+            e.contains("[discovery] cannot be combined with [[branches]]"),
             "{e}"
         );
     }

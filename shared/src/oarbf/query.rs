@@ -230,6 +230,36 @@ impl Query {
         })
     }
 
+    /// One pass of the net at the state z = [x, q] (no feedback): how far
+    /// the net's own x̂ is from `x` (metres) and its q̂ from `q` (radians),
+    /// i.e. the IK loop's and the FK loop's convergence criteria at that
+    /// state (§5.1, wᵍᵇ‖x* − [W h(x*, q)]_x‖² and ‖q* − [W h(x, q*)]_q‖).
+    /// A pair the net learned is reproduced (both small); a posture of
+    /// another solution branch than the one that reaches `x` is not.
+    pub fn reconstruction(
+        &mut self,
+        net: &Oarbf,
+        x: &[f64],
+        q: &[f64],
+    ) -> Result<(f64, f64), OarbfError> {
+        net.check(x, q)?;
+        let (n, d) = (net.n, net.n + net.m);
+        self.z.resize(d, 0.0);
+        self.zhat.resize(d, 0.0);
+        net.normalise(x, q, &mut self.z);
+        net.activations(&self.z, &mut self.h, 0..d, &[]);
+        net.output(&self.h, &mut self.zhat);
+        let miss = |r: std::ops::Range<usize>| {
+            r.map(|k| {
+                let e = net.denormalise(k, self.zhat[k]) - net.denormalise(k, self.z[k]);
+                e * e
+            })
+            .sum::<f64>()
+            .sqrt()
+        };
+        Ok((miss(0..n), miss(n..d)))
+    }
+
     fn run(
         &mut self,
         net: &Oarbf,

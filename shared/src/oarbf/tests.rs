@@ -405,3 +405,40 @@ fn feedback_loop_keeps_the_branch_of_the_previous_posture() {
         .ik_tracked(&n, &[0.6, 0.1], &[0.3], &[0.6], 5, &mut qo, &mut xo)
         .is_err());
 }
+
+/// One pass at z = [x, q] (§5.1's convergence criteria, no feedback): a
+/// pair of a learned branch is reproduced; the same x with a posture no
+/// branch has there (between the two) is not. Wrong sizes and non-finite
+/// input are refused.
+#[test]
+fn reconstruction_tells_a_learned_pair_from_another_branch() {
+    // Two branches over x in [0.8, 1]: q = x and q = −x.
+    let mut n = Oarbf::new(&[[0.0, 1.0]], &[[-1.0, 1.0]], &[0.8], &[0.8], 20.0, 0.5).unwrap();
+    for k in 80..=100 {
+        let x = k as f64 * 0.01;
+        n.add_unit(&[x], &[x]).unwrap();
+        n.add_unit(&[x], &[-x]).unwrap();
+    }
+    for _ in 0..200 {
+        for k in 80..=100 {
+            let x = k as f64 * 0.01;
+            n.train(&[x], &[x], 1.0).unwrap();
+            n.train(&[x], &[-x], 1.0).unwrap();
+        }
+    }
+    let mut query = Query::new(QueryParams::default(), 2, 64);
+    for x in [0.85, 0.9, 0.95] {
+        let (ex, eq) = query.reconstruction(&n, &[x], &[x]).unwrap();
+        assert!(
+            ex < 0.01 && eq < 0.02,
+            "learned pair at {x}: {ex} m, {eq} rad"
+        );
+        let (_, eq_mid) = query.reconstruction(&n, &[x], &[0.0]).unwrap();
+        assert!(
+            eq_mid > 10.0 * eq,
+            "a posture between the branches at {x}: {eq_mid} rad"
+        );
+    }
+    assert!(query.reconstruction(&n, &[0.9, 0.1], &[0.9]).is_err());
+    assert!(query.reconstruction(&n, &[f64::NAN], &[0.9]).is_err());
+}
