@@ -268,6 +268,16 @@ pub fn demo_verdict(kind: u32, error_m: f64, nd: f64, nnd: f64, reason: &str) ->
     }
 }
 
+/// The reason of a default IK answer the forward check replaced: both
+/// distances (m, printed in mm), in one [`Text`] whole.
+fn observed_reason(distance_m: f64, branch: usize, predicted_m: f64) -> Text {
+    Text::new(&format!(
+        "the observed posture nearest the target ({:.1} mm away): branch {branch}'s answer was predicted to land {:.1} mm away",
+        distance_m * 1e3,
+        predicted_m * 1e3
+    ))
+}
+
 fn outside_note(model: &Model, a: &mut KinematicsAnswer, x: &[f64]) {
     if let Some(d) = model.outside_learned(x) {
         a.outside_learned = 1;
@@ -366,11 +376,7 @@ fn ik(model: &Model, v: Valid, s: &mut Scratches) -> KinematicsAnswer {
                     } = check.check(anchors, x, &mut s.q[..m])
                     {
                         a.branch = ob as u32;
-                        a.reason = Text::new(&format!(
-                            "answered with the posture observed nearest to the target ({:.1} mm away): branch {b}'s answer was predicted to land {:.1} mm away",
-                            distance_m * 1e3,
-                            predicted_m * 1e3
-                        ));
+                        a.reason = observed_reason(distance_m, b, predicted_m);
                     }
                 }
             }
@@ -698,4 +704,24 @@ pub fn run(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The forward check's reason keeps both distances within a `Text`
+    /// even for the largest branch index and metres-long distances.
+    #[test]
+    fn the_observed_posture_reason_fits_whole() {
+        let t = observed_reason(9.99994, u16::MAX as usize, 9.99994).as_string();
+        assert!(
+            t.ends_with("branch 65535's answer was predicted to land 9999.9 mm away"),
+            "{t}"
+        );
+        assert!(
+            t.starts_with("the observed posture nearest the target (9999.9 mm away)"),
+            "{t}"
+        );
+    }
 }

@@ -1,9 +1,12 @@
 //! The whole reachable workspace of an untuned arm, live: babbled in
 //! lockstep against babble-sim on `planar10-60deg-whole` (10 links of
 //! 0.1 m, every joint within ±60°, goals over everything it reaches) opens
-//! solution branches by itself, answers IK on both sides of the arm, reports
-//! the goals it does not reach in status, and comes back with its branches
-//! after a restart. Real processes over real iceoryx2 services.
+//! solution branches by itself, answers IK on both sides of the arm (and,
+//! where the forward check replaces an answer by an observed posture, that
+//! posture lands where the answer says), reports the goals it does not
+//! reach in status, and comes back with its branches after a restart; with
+//! an `[oarbf]` section every branch feeds the net. Real processes over
+//! real iceoryx2 services.
 
 use babble_tests::client::Client;
 use babble_tests::{babblectl, babblectl_json, daemon_with_sim, unique_prefix, Proc, TempDir};
@@ -174,6 +177,53 @@ fn planar10_60deg_whole_lockstep_opens_branches_answers_both_sides_and_reports_r
         right.len()
     );
     assert!(used.len() >= 2, "every answer came from branch {used:?}");
+    // The forward check of the default answer, between the goals (where
+    // the maps are least accurate): where it answers with the posture the
+    // arm observed nearest to the target, that posture lands where it says
+    // (no observation noise here), and nearer than the branch's answer was
+    // predicted to.
+    let spacing = 0.0795; // the scenario's goal grid (m)
+    let mut checked = 0;
+    let mut probes = 0;
+    for (i, a) in g.iter().enumerate() {
+        for b in &g[i + 1..] {
+            let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+            if d > 1.5 * spacing {
+                continue;
+            }
+            let mid = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
+            let ans = c.ik(&mid).expect("an IK answer");
+            probes += 1;
+            let reason = ans.reason.as_string();
+            let Some(rest) = reason.strip_prefix("the observed posture nearest the target (")
+            else {
+                continue;
+            };
+            checked += 1;
+            let said: f64 = rest.split(" mm away").next().unwrap().parse().unwrap();
+            let predicted: f64 = rest
+                .rsplit("predicted to land ")
+                .next()
+                .unwrap()
+                .trim_end_matches(" mm away")
+                .parse()
+                .unwrap();
+            let x = fk(&ans.q[..10]);
+            let e = ((x[0] - mid[0]).powi(2) + (x[1] - mid[1]).powi(2)).sqrt() * 1e3;
+            assert!(
+                (e - said).abs() <= 0.051,
+                "{reason}: the posture lands {e:.2} mm away"
+            );
+            assert!(said < predicted, "{reason}");
+        }
+    }
+    eprintln!(
+        "forward check: {checked} of {probes} answers between the goals were observed postures"
+    );
+    assert!(
+        checked > 0,
+        "the forward check never fired in {probes} answers"
+    );
     // The goal set is fixed with discovery: edits are refused, clearly.
     let add = babblectl(&prefix, &["goals", "add", "--", "0.2", "0.2"]);
     assert!(!add.status.success());
