@@ -710,10 +710,12 @@ pub fn run(
 mod tests {
     use super::*;
 
-    /// The forward check's reason keeps both distances within a `Text`
-    /// even for the largest branch index and metres-long distances.
+    /// Reasons travel in a 120-byte `Text`: the forward check's keeps both
+    /// distances even for the largest branch index and metres-long
+    /// distances, and the goal-set refusal is whole.
     #[test]
-    fn the_observed_posture_reason_fits_whole() {
+    fn reasons_fit_whole() {
+        assert!(crate::session::FIXED_GOALS.len() <= babble_protocol::TEXT_LEN);
         let t = observed_reason(9.99994, u16::MAX as usize, 9.99994).as_string();
         assert!(
             t.ends_with("branch 65535's answer was predicted to land 9999.9 mm away"),

@@ -35,6 +35,10 @@ enum Phase {
     Home,
 }
 
+/// Why goal edits and demonstrations are refused with `[discovery]`.
+pub const FIXED_GOALS: &str =
+    "the goal set is fixed with branch discovery: edit the scenario's goals and start with a fresh state directory";
+
 /// Most solution branches a daemon keeps.
 pub const MAX_BRANCHES: usize = 16;
 /// Two home postures closer than this in every joint (rad) are the same.
@@ -170,11 +174,10 @@ impl Session {
     }
 
     /// Refuses goal-set changes (and demonstrations) with branch discovery.
+    /// The reason travels in a 120-byte `Text`.
     pub fn fixed_goals(&self) -> Result<(), BabbleError> {
         if self.learner.branching().is_some() {
-            return Err(BabbleError::Setup(
-                "the goal set is fixed with branch discovery ([discovery]): edit the scenario's goals and start with a fresh state directory".into(),
-            ));
+            return Err(BabbleError::Setup(FIXED_GOALS.into()));
         }
         Ok(())
     }
