@@ -1174,7 +1174,7 @@ mod tests {
                 dist(&fk(&q), g)
             })
             .collect();
-        // Coarse (96 units after 150 epochs: 3-link arm, βx 1-200 alike),
+        // Coarse (96 units after 150 epochs: 3-link arm, βx 5-200 alike),
         // but well inside the home posture's own distance to the goals.
         let from_home: Vec<f64> = near.iter().map(|g| dist(g, &x0)).collect();
         assert!(
