@@ -4,18 +4,15 @@
 
 use crate::checkpoint::Store;
 use crate::journal::Record;
-use crate::learner::Learner;
 use crate::loopstats::LoopStats;
-use crate::queries::{control_answer, demo_verdict, Model, SharedModel, ToLoop};
+use crate::queries::{demo_verdict, Model, SharedModel, ToLoop};
 use crate::safety;
-use crate::session::{DemoTry, Event, HomeRefused, Session};
+use crate::session::{DemoTry, Event, Session};
 use anyhow::{anyhow, Result};
-use babble::strategy::{DemoVerdict as Verdict, Mode};
+use babble::demos::strategy::{DemoVerdict as Verdict, Mode};
 use babble_protocol::services::{self, STATUS};
-use babble_protocol::validate::Control;
 use babble_protocol::{
-    answer, goal_flag, run_mode, verdict, DemoVerdict, Status, Text, MAX_DIM, MAX_JOINTS,
-    PROTOCOL_VERSION,
+    run_mode, verdict, DemoVerdict, Status, Text, MAX_DIM, MAX_JOINTS, PROTOCOL_VERSION,
 };
 use crossbeam::channel::{Receiver, Sender};
 use iceoryx2::port::notifier::Notifier;
@@ -24,6 +21,11 @@ use iceoryx2::prelude::*;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+
+mod control;
+mod fault;
+
+pub use fault::LearnerFault;
 
 /// Period of automatic snapshots (each sample is in the log anyway; a
 /// snapshot bounds the replay at start-up); also on `save` and at a clean
@@ -245,7 +247,7 @@ impl Daemon {
                     // A demo may add a goal: keep G within its cap, counting
                     // the demonstrations already waiting for their try.
                     if self.sess.gb().goals().len() + self.sess.pending_demos()
-                        >= babble::babbling::MAX_GOALS
+                        >= babble::goal_babbling::learner::MAX_GOALS
                     {
                         let _ = self.verdicts.send((
                             id,
@@ -256,7 +258,7 @@ impl Daemon {
                                 0.0,
                                 &format!(
                                     "the goal set is full ({} goals); remove goals (babblectl goals remove) before demonstrating more",
-                                    babble::babbling::MAX_GOALS
+                                    babble::goal_babbling::learner::MAX_GOALS
                                 ),
                             ),
                         ));
@@ -364,160 +366,6 @@ impl Daemon {
             self.store.sync()?;
             Ok(false)
         }
-    }
-
-    fn control(&mut self, c: Control) -> Result<babble_protocol::ControlAnswer> {
-        // Goal edits are logged before they are applied (a refused one is
-        // refused again on replay).
-        match &c {
-            Control::AddGoal(x) => self.store.log(&Record::AddGoal {
-                x: x.as_slice().to_vec(),
-            })?,
-            Control::RemoveGoal(i) => self.store.log(&Record::RemoveGoal { index: *i })?,
-            Control::SetHome { q, name } => self.store.log(&Record::SetHome {
-                name: name.as_string(),
-                q: q.as_slice().to_vec(),
-            })?,
-            _ => {}
-        }
-        Ok(match c {
-            Control::Pause => {
-                self.paused = true;
-                tracing::info!("paused by a client");
-                control_answer(answer::OK, "paused", &[])
-            }
-            Control::Resume => {
-                self.paused = false;
-                self.safety_fault = None;
-                tracing::info!("resumed by a client");
-                control_answer(answer::OK, "resumed", &[])
-            }
-            Control::Save => match self.checkpoint() {
-                Ok(true) => control_answer(
-                    answer::OK,
-                    &format!("saved {}", self.store.path().display()),
-                    &[],
-                ),
-                Ok(false) => control_answer(
-                    answer::OK,
-                    &format!(
-                        "sample log synced (a demonstration is under way, so the snapshot {} follows at the next epoch end)",
-                        self.store.path().display()
-                    ),
-                    &[],
-                ),
-                Err(e) => control_answer(answer::REJECTED, &format!("save failed: {e:#}"), &[]),
-            },
-            Control::SetHome { q, name } => {
-                match self.sess.request_home(&name.as_string(), q.as_slice()) {
-                    Ok(what) => {
-                        tracing::info!("set home: {what}");
-                        control_answer(answer::OK, &what, &[])
-                    }
-                    Err(HomeRefused::Unavailable(why)) => {
-                        control_answer(answer::UNAVAILABLE, &why, &[])
-                    }
-                    Err(HomeRefused::Rejected(why)) => {
-                        control_answer(answer::REJECTED, &why, &[])
-                    }
-                }
-            }
-            Control::BranchInfo(i) => match &self.sess.learner {
-                Learner::Single(_) if i == 0 => control_answer(answer::OK, "home", &self.home),
-                Learner::Branching(b) if (i as usize) < b.branch_count() => {
-                    control_answer(answer::OK, &format!("branch-{i}"), b.home(i as usize).0)
-                }
-                Learner::Assoc(a) if (i as usize) < a.branches().len() => {
-                    let b = &a.branches()[i as usize];
-                    control_answer(answer::OK, &b.name, &b.q_home)
-                }
-                _ => {
-                    let n = self.sess.learner.branches();
-                    control_answer(
-                        answer::REJECTED,
-                        &format!("no branch {i}: there are {n}"),
-                        &[],
-                    )
-                }
-            },
-            Control::AddGoal(x) => match self.sess.add_goal(x.as_slice()) {
-                Ok(i) => control_answer(answer::OK, &format!("goal {i}"), &[i as f64]),
-                Err(e) => control_answer(answer::REJECTED, &e.to_string(), &[]),
-            },
-            Control::RemoveGoal(i) => match self.sess.remove_goal(i as usize) {
-                Ok(()) => control_answer(answer::OK, &format!("removed goal {i}"), &[]),
-                Err(e) => control_answer(answer::REJECTED, &e.to_string(), &[]),
-            },
-            Control::ListGoals(from) => {
-                let goals = self.sess.gb().goals();
-                let dim = goals.first().map_or(1, |g| g.len());
-                let per = MAX_JOINTS / dim;
-                let flat: Vec<f64> = goals
-                    .iter()
-                    .skip(from as usize)
-                    .take(per)
-                    .flatten()
-                    .copied()
-                    .collect();
-                control_answer(answer::OK, &format!("{} goals", goals.len()), &flat)
-            }
-            Control::Curve(from) => {
-                let c = &self.sess.curve;
-                let flat: Vec<f64> = c
-                    .iter()
-                    .skip(from as usize)
-                    .take(MAX_JOINTS / 3)
-                    .flatten()
-                    .copied()
-                    .collect();
-                control_answer(answer::OK, &format!("{} epochs", c.len()), &flat)
-            }
-            Control::GoalInfo(from) => {
-                // With discovery: the reach report (best error over the
-                // branches, unreached below reach_m).
-                let reach = match &self.sess.learner {
-                    Learner::Branching(b) => b.reach_report(),
-                    _ => Vec::new(),
-                };
-                let gb = self.sess.gb_mut();
-                let scores = gb.scores();
-                let st = gb.strategy();
-                let pmf = st.pmf();
-                let goals = gb.goals();
-                let dim = goals.first().map_or(1, |g| g.len());
-                let per = MAX_JOINTS / (dim + 3);
-                let mut flat = Vec::new();
-                for (i, g) in goals.iter().enumerate().skip(from as usize).take(per) {
-                    let mut flags = 0;
-                    if st.is_train(i) {
-                        flags |= goal_flag::TRAIN;
-                    }
-                    if st.is_demo(i) {
-                        flags |= goal_flag::DEMO;
-                    }
-                    if let Some(p) = pmf {
-                        if p.novel.contains(&i) {
-                            flags |= goal_flag::NOVEL;
-                        }
-                        if p.auxiliary.contains(&i) {
-                            flags |= goal_flag::AUXILIARY;
-                        }
-                    }
-                    let mut error = gb.errors().latest(i).unwrap_or(f64::NAN);
-                    if let Some(r) = reach.get(i) {
-                        error = r.best_error_m;
-                        if !r.reached {
-                            flags |= goal_flag::UNREACHED;
-                        }
-                    }
-                    flat.extend_from_slice(g);
-                    flat.push(flags as f64);
-                    flat.push(scores.get(i).copied().unwrap_or(f64::NAN));
-                    flat.push(error);
-                }
-                control_answer(answer::OK, &format!("{} goals", goals.len()), &flat)
-            }
-        })
     }
 
     /// Feeds one observation to the learner; returns true when the daemon
@@ -663,43 +511,5 @@ impl Daemon {
         let s = self.publish_status(run_mode::STOPPED);
         self.checkpoint()?;
         Ok(s)
-    }
-}
-
-/// Fault injection for the safety-layer test (`--fault-learner`): what a
-/// broken learner might output.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum LearnerFault {
-    /// Every command scaled by 1000 (far beyond the joint limits).
-    Explode,
-    /// Joint 1 of every command 0.2 rad beyond its upper limit (what
-    /// exploration near a limit produces).
-    Beyond,
-    /// A NaN in joint 0 once the learner has taken this many samples.
-    NanAfter(u64),
-}
-
-impl LearnerFault {
-    pub fn parse(s: &str) -> Result<LearnerFault> {
-        match s.split_once(':') {
-            None if s == "explode" => Ok(LearnerFault::Explode),
-            None if s == "beyond" => Ok(LearnerFault::Beyond),
-            Some(("nan", n)) => n
-                .parse()
-                .map(LearnerFault::NanAfter)
-                .map_err(|_| anyhow!("--fault-learner nan:N needs a sample count, got {n:?}")),
-            _ => Err(anyhow!(
-                "--fault-learner {s:?}: expected explode, beyond or nan:N"
-            )),
-        }
-    }
-
-    fn apply(self, q: &mut [f64], samples: u64, limits: &[[f64; 2]]) {
-        match self {
-            LearnerFault::Beyond => q[1] = limits[1][1] + 0.2,
-            LearnerFault::Explode => q.iter_mut().for_each(|v| *v *= 1e3),
-            LearnerFault::NanAfter(n) if samples >= n => q[0] = f64::NAN,
-            LearnerFault::NanAfter(_) => {}
-        }
     }
 }

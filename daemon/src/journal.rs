@@ -6,13 +6,13 @@
 //!
 //! File layout: magic `BABBLOG\0` · version u32 LE · base generation u64 LE
 //! (the snapshot this log continues) · CRC-32 of those 20 bytes u32 LE;
-//! then records, each framed by `babble::frame` with a u32 length
+//! then records, each framed by `babble::support::frame` with a u32 length
 //! (payload length u32 LE · CRC-32 of the payload u32 LE · payload, bincode
 //! 2 with the standard config). Reading stops at the first record
 //! that is short or fails its checksum: a crash mid-write leaves a partial
 //! last record, which is dropped (and cut off before appending again).
 
-use babble::frame::{self, LenWidth};
+use babble::support::frame::{self, LenWidth};
 use serde::{Deserialize, Serialize};
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Seek, SeekFrom, Write};

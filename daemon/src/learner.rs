@@ -5,11 +5,24 @@
 //! whole reachable region when it has `[discovery]`. All persist through
 //! the same checksummed envelope, told apart by its kind.
 
-use babble::associative::{AssociativeError, AssociativeGb};
-use babble::babbling::StepOutcome;
-use babble::branches::BranchingGb;
-use babble::persist::{self, Kind, PersistError};
+use babble::discovery::branches::BranchingGb;
+use babble::discovery::branches::DiscoveryError;
+use babble::goal_babbling::learner::StepOutcome;
+use babble::oarbf::associative::{AssociativeError, AssociativeGb};
+use babble::support::persist::{self, Kind, PersistError};
 use babble::GoalBabbling;
+
+/// What a learner of any kind refuses: a branch's learner, the associative
+/// learner, or the branching learner and its net.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum LearnError {
+    #[error(transparent)]
+    Babble(#[from] babble::BabbleError),
+    #[error(transparent)]
+    Associative(#[from] AssociativeError),
+    #[error(transparent)]
+    Discovery(#[from] DiscoveryError),
+}
 
 /// One per daemon, so the size difference of the variants does not matter.
 #[allow(clippy::large_enum_variant)]
@@ -61,7 +74,7 @@ impl Learner {
 
     /// Noise-free IK estimate (rad, clamped): the branch [`BranchingGb`]
     /// picks for `x`, else the exploring learner's.
-    pub fn estimate(&self, x: &[f64]) -> Result<Vec<f64>, babble::llm::LlmError> {
+    pub fn estimate(&self, x: &[f64]) -> Result<Vec<f64>, babble::goal_babbling::llm::LlmError> {
         match self {
             Learner::Branching(b) => b.estimate(x),
             _ => self.gb().estimate(x),
@@ -73,8 +86,8 @@ impl Learner {
     /// goal's best error over the branches.
     pub fn val_rmse(&self, val_errors: &[f64]) -> f64 {
         match self {
-            Learner::Branching(b) => babble::stats::rmse(&b.best_errors()),
-            _ => babble::stats::rmse(val_errors),
+            Learner::Branching(b) => babble::support::stats::rmse(&b.best_errors()),
+            _ => babble::support::stats::rmse(val_errors),
         }
     }
 
@@ -88,18 +101,18 @@ impl Learner {
 
     /// Trains on the pending command's observation (m); the associative
     /// learner trains its OARBF on the same sample.
-    pub fn observe(&mut self, x: &[f64]) -> Result<StepOutcome, AssociativeError> {
+    pub fn observe(&mut self, x: &[f64]) -> Result<StepOutcome, LearnError> {
         match self {
             Learner::Single(gb) => Ok(gb.observe(x)?),
-            Learner::Assoc(a) => a.observe(x),
+            Learner::Assoc(a) => Ok(a.observe(x)?),
             Learner::Branching(b) => Ok(b.observe(x)?),
         }
     }
 
-    pub fn end_epoch(&mut self, validation_errors: &[f64]) -> Result<(), AssociativeError> {
+    pub fn end_epoch(&mut self, validation_errors: &[f64]) -> Result<(), LearnError> {
         match self {
             Learner::Single(gb) => Ok(gb.end_epoch(validation_errors)?),
-            Learner::Assoc(a) => a.end_epoch(validation_errors),
+            Learner::Assoc(a) => Ok(a.end_epoch(validation_errors)?),
             Learner::Branching(b) => Ok(b.end_epoch(validation_errors)?),
         }
     }

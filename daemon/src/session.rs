@@ -16,11 +16,11 @@
 //! robot observed. The same sequence of learner calls as the offline runner
 //! makes, so a lockstep run reproduces the runner's numbers.
 
+use crate::learner::LearnError;
 use crate::learner::Learner;
-use babble::associative::AssociativeError;
-use babble::stats::distance as dist;
-use babble::stats::rmse;
-use babble::strategy::DemoVerdict;
+use babble::demos::strategy::DemoVerdict;
+use babble::support::stats::distance as dist;
+use babble::support::stats::rmse;
 use babble::{BabbleError, GoalBabbling};
 use babble_protocol::mode;
 use std::collections::VecDeque;
@@ -351,7 +351,7 @@ impl Session {
     }
 
     /// What the robot observed (metres) after the last command.
-    pub fn observe(&mut self, x: &[f64]) -> Result<Option<Event>, AssociativeError> {
+    pub fn observe(&mut self, x: &[f64]) -> Result<Option<Event>, LearnError> {
         match self.phase {
             Phase::Babble => {
                 if self.learner.observe(x)?.epoch_done {
@@ -409,7 +409,7 @@ impl Session {
         }
     }
 
-    fn finish_epoch(&mut self) -> Result<Option<Event>, AssociativeError> {
+    fn finish_epoch(&mut self) -> Result<Option<Event>, LearnError> {
         self.learner.end_epoch(&self.val_errors)?;
         self.val_rmse_m = self.learner.val_rmse(&self.val_errors);
         if let Learner::Branching(b) = &mut self.learner {
@@ -418,7 +418,8 @@ impl Session {
             }
             let report = b.reach_report();
             self.unreached = report.iter().filter(|r| !r.reached).count() as u32;
-            self.reach = babble::branches::reach_summary(&report, b.branch_params().reach_m);
+            self.reach =
+                babble::discovery::branches::reach_summary(&report, b.branch_params().reach_m);
         }
         self.test_rmse_m = if self.test_errors.is_empty() {
             f64::NAN

@@ -3,8 +3,8 @@
 use crate::learner::Learner;
 use crate::session::ScheduledBranch;
 use anyhow::Result;
-use babble::associative::AssociativeGb;
-use babble::branches::BranchingGb;
+use babble::discovery::branches::BranchingGb;
+use babble::oarbf::associative::AssociativeGb;
 use babble::GoalBabbling;
 use babble_robots::scenario::Scenario;
 
@@ -41,7 +41,7 @@ pub fn query_params(sc: &Scenario) -> babble::oarbf::QueryParams {
 /// branch, or one named "home" at the scenario's home posture), else plain
 /// Goal Babbling.
 pub fn new_learner(sc: &Scenario, x_home: &[f64]) -> Result<Learner> {
-    let seed = babble::seeds::run(sc.seed, sc.learning.signal, 0);
+    let seed = babble::support::seeds::run(sc.seed, sc.learning.signal, 0);
     if let Some(d) = &sc.discovery {
         let mut b = BranchingGb::new(
             sc.learning.clone(),

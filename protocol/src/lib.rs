@@ -14,6 +14,7 @@ pub mod repair;
 pub mod sd_notify;
 pub mod services;
 pub mod status_json;
+pub mod stop;
 pub mod validate;
 
 pub use messages::*;

@@ -74,10 +74,10 @@ pub fn remove_unfinished_shared_memory(config: &Config, wait: bool) -> Unfinishe
         out.young = youngest.len();
         match youngest.into_iter().min() {
             Some(left) if wait => {
-                // In slices, so that a stop is not held up (services::give_up_when).
+                // In slices, so that a stop is not held up (stop::give_up_when).
                 let until = std::time::Instant::now() + left + Duration::from_millis(20);
                 while std::time::Instant::now() < until {
-                    if super::services::stop_requested() {
+                    if super::stop::stop_requested() {
                         return out;
                     }
                     std::thread::sleep(Duration::from_millis(10));

@@ -42,6 +42,7 @@ pub const RESPONSE_BUFFER: usize = 2;
 pub const MAX_NOTIFIERS: usize = MAX_CLIENTS + 4;
 
 use super::repair::{self, Repair};
+pub use super::stop::{give_up_when, stop_requested, STOPPED};
 use core::fmt::Debug;
 use iceoryx2::service::port_factory::{
     event as ev, publish_subscribe as ps, request_response as rr,
@@ -220,25 +221,6 @@ pub fn event<S: Service>(
             .open_or_create()
     })
 }
-
-static STOP: std::sync::OnceLock<std::sync::Arc<std::sync::atomic::AtomicBool>> =
-    std::sync::OnceLock::new();
-
-/// Makes this process's waits in [`node`] (for objects other processes are
-/// creating) and in service repair give up once `flag` is set: a program
-/// passes its SIGTERM/SIGINT flag, so that a stop is not held up by them.
-pub fn give_up_when(flag: std::sync::Arc<std::sync::atomic::AtomicBool>) {
-    let _ = STOP.set(flag);
-}
-
-/// The flag of [`give_up_when`] is set.
-pub fn stop_requested() -> bool {
-    STOP.get()
-        .is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed))
-}
-
-/// What [`node`] and the service openers return when they gave up for a stop.
-pub const STOPPED: &str = "stopped (signal) while setting up IPC";
 
 /// A node of babble: iceoryx2's own signal handling off (the programs handle
 /// SIGINT/SIGTERM themselves).

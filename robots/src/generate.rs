@@ -24,7 +24,7 @@
 //!    L = 100, OEMR on: the planar10 values, whose arm has R = 1 m.
 
 use crate::robot::Robot;
-use babble::rng::Rng;
+use babble::support::rng::Rng;
 use std::collections::HashMap;
 use std::fmt::Write;
 
@@ -563,13 +563,13 @@ fn write_toml(
             "signal = \"interest\"          # whole region, branch discovery (docs/scenarios.md)\n",
         );
         // The whole reachable region: one home posture's branch does not
-        // cover it; the learner opens its own (babble::branches). Its
+        // cover it; the learner opens its own (babble::discovery::branches). Its
         // samples are shared by up to max_branches learners, so each
         // epoch's samples are replayed 5 times (OEMR, §3.5).
         s.push_str(
             "replay_passes = 5            # whole region: the samples are shared by the branches\n",
         );
-        let b = babble::branches::BranchParams::for_radius(0.1 * reach);
+        let b = babble::discovery::branches::BranchParams::for_radius(0.1 * reach);
         s.push_str("\n[discovery]                  # branches the learner opens itself; the rule of BranchParams::for_radius(r)\n");
         let _ = writeln!(
             s,

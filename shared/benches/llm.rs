@@ -4,7 +4,7 @@
 //! one training step and one prediction should stay flat. The full-sum
 //! prediction is measured alongside as the reference the cut-off replaces.
 
-use babble::llm::{Llm, Scratch};
+use babble::goal_babbling::llm::{Llm, Scratch};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 
 use std::hint::black_box;

@@ -1,7 +1,7 @@
 //! Learning parameters (SPEC §3, §4). Units: metres, radians.
 
-use crate::selection::Signal;
-use crate::strategy::ExtrinsicParams;
+use crate::demos::strategy::ExtrinsicParams;
+use crate::goal_babbling::selection::Signal;
 use serde::{Deserialize, Serialize};
 
 /// How E(gᵢ) is measured after a trial toward gᵢ (SPEC §3.3).

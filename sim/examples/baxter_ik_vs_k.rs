@@ -9,7 +9,7 @@
 //! k starts every query from the home posture (what babbled's IK does too:
 //! no warm start). Run by bench/baxter_ik.sh.
 
-use babble::llm::Scratch;
+use babble::goal_babbling::llm::Scratch;
 use babble::Signal;
 use babble_robots::scenario::Scenario;
 use babble_sim::experiment::learn_one;

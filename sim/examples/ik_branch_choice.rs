@@ -20,7 +20,7 @@
 //! `cargo run --release -p babble-sim --example ik_branch_choice --
 //! sim/scenarios/ur5e-whole.toml 500 20 [RUN]` (epochs of 100 samples, βx).
 use babble::oarbf::{Query, QueryParams};
-use babble::stats::distance as dist;
+use babble::support::stats::distance as dist;
 use babble_robots::scenario::{OarbfConfig, Scenario};
 use babble_sim::experiment::learn_branching;
 
@@ -61,7 +61,7 @@ fn main() {
     let limits = sc.robot.limits().to_vec();
     let span_x = sc.workspace.iter().map(|w| w[1] - w[0]).sum::<f64>() / n as f64;
     let span_q = limits.iter().map(|w| w[1] - w[0]).sum::<f64>() / m as f64;
-    let mut s = babble::llm::Scratch::default();
+    let mut s = babble::goal_babbling::llm::Scratch::default();
     let mut qy = Query::new(QueryParams::default(), n + m, net.units());
     let fc = bg.forward_check();
     let (mut q, mut x, mut xh, mut qh) = (vec![0.0; m], vec![0.0; n], vec![0.0; n], vec![0.0; m]);
@@ -96,7 +96,7 @@ fn main() {
         errs[2].push(truth[argmin(&pass)]);
         errs[3].push(truth[argmin(&nfk)]);
         qy.ik(net, g, bg.home(0).0, &mut q, &mut xh).unwrap();
-        babble::babbling::clamp_to_limits(&mut q, &limits);
+        babble::goal_babbling::learner::clamp_to_limits(&mut q, &limits);
         errs[4].push(land(&q, &mut x, g));
         let b = if lf.iter().any(|v| v.is_finite()) {
             argmin(&lf)
@@ -118,7 +118,7 @@ fn main() {
     v.sort_by(f64::total_cmp);
     println!(
         "  net FK of the default answers: RMSE {:.1} mm, median {:.1} mm",
-        babble::stats::rmse(&fk_err) * 1e3,
+        babble::support::stats::rmse(&fk_err) * 1e3,
         v[v.len() / 2] * 1e3
     );
     for (name, e) in CHOICES.iter().zip(&errs) {
@@ -126,7 +126,7 @@ fn main() {
         v.sort_by(f64::total_cmp);
         println!(
             "  {name:13} test RMSE {:7.2} mm  median {:6.2}  max {:7.1}",
-            babble::stats::rmse(e) * 1e3,
+            babble::support::stats::rmse(e) * 1e3,
             v[v.len() / 2] * 1e3,
             v[v.len() - 1] * 1e3
         );

@@ -9,7 +9,7 @@
 //! are compared at the accuracy they give. Run by bench/oarbf_query.sh.
 
 use babble::oarbf::Query;
-use babble::stats::{median, quantile_sorted};
+use babble::support::stats::{median, quantile_sorted};
 use babble::Signal;
 use babble_robots::scenario::Scenario;
 use babble_sim::assoc::learn;

@@ -2,10 +2,10 @@
 //! interest-driven Goal Babbling against the scenario's robot model, one
 //! deterministic seed per (signal, run), all cores.
 
-use babble::branches::{BranchEvent, BranchingGb};
-use babble::rng::Rng;
-use babble::stats::distance as dist;
-use babble::stats::{self, TTest};
+use babble::discovery::branches::{BranchEvent, BranchingGb};
+use babble::support::rng::Rng;
+use babble::support::stats::distance as dist;
+use babble::support::stats::{self, TTest};
 use babble::{GoalBabbling, Signal};
 use babble_robots::scenario::Scenario;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -103,7 +103,7 @@ pub fn learn_branching(
     epochs: usize,
     tick: &(dyn Fn(f64) + Sync),
 ) -> (RunResult, BranchingGb) {
-    let seed = babble::seeds::run(sc.seed, signal, run);
+    let seed = babble::support::seeds::run(sc.seed, signal, run);
     let mut params = sc.learning.clone();
     params.signal = signal;
     let mut bg = BranchingGb::new(
@@ -120,12 +120,12 @@ pub fn learn_branching(
         bg.attach_net(&sc.workspace, o.beta_x, o.beta_q)
             .expect("scenario was validated");
     }
-    let mut obs_rng = babble::seeds::observation(seed);
+    let mut obs_rng = babble::support::seeds::observation(seed);
     let noisy = sc.noise_m > 0.0;
     let n = sc.robot.dim();
     let mut x = vec![0.0; n];
     let mut q = vec![0.0; sc.home.len()];
-    let mut scratch = babble::llm::Scratch::default();
+    let mut scratch = babble::goal_babbling::llm::Scratch::default();
     let mut curve_val = Vec::with_capacity(epochs);
     let mut curve_test = Vec::with_capacity(epochs);
     let mut selections = vec![0u64; bg.goals().len()];
@@ -242,7 +242,7 @@ pub fn learn_one(
     epochs: usize,
     tick: &(dyn Fn(f64) + Sync),
 ) -> (RunResult, GoalBabbling) {
-    let seed = babble::seeds::run(sc.seed, signal, run);
+    let seed = babble::support::seeds::run(sc.seed, signal, run);
     let mut params = sc.learning.clone();
     params.signal = signal;
     let (mut gb, _) = GoalBabbling::new(
@@ -254,7 +254,7 @@ pub fn learn_one(
         seed,
     )
     .expect("scenario was validated");
-    let mut obs_rng = babble::seeds::observation(seed);
+    let mut obs_rng = babble::support::seeds::observation(seed);
     let noisy = sc.noise_m > 0.0;
     let mut x = vec![0.0; sc.robot.dim()];
     let mut curve_val = Vec::with_capacity(epochs);

@@ -70,7 +70,7 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
         workspace: &sc.workspace,
     };
     let noise = opt.noise_m.unwrap_or(sc.noise_m);
-    let mut rng = babble::seeds::sim_noise(opt.seed);
+    let mut rng = babble::support::seeds::sim_noise(opt.seed);
     let mut q = sc.home.clone();
     let mut x = vec![0.0; sc.robot.dim()];
     let mut last = Instant::now();

@@ -3,7 +3,7 @@
 use crate::conn::Conn;
 use crate::output::{kin_ok, print};
 use crate::Failure;
-use babble::stats::quantile_sorted;
+use babble::support::stats::quantile_sorted;
 use babble_protocol::{op, solver, IkRequest, Status, MAX_DIM, MAX_JOINTS, PROTOCOL_VERSION};
 use serde_json::json;
 use std::time::{Duration, Instant};

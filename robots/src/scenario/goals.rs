@@ -21,11 +21,11 @@ pub(super) fn check_counts(g: &GoalsSection, p: &mut Problems) {
     if g.train.is_empty() {
         p.push("goals.train = []: at least one training goal is needed");
     }
-    if g.train.len() >= babble::babbling::MAX_GOALS {
+    if g.train.len() >= babble::goal_babbling::learner::MAX_GOALS {
         p.push(format!(
             "goals.train has {} goals: at most {} (x_home included)",
             g.train.len(),
-            babble::babbling::MAX_GOALS - 1
+            babble::goal_babbling::learner::MAX_GOALS - 1
         ));
     }
 }

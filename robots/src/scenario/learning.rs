@@ -3,7 +3,7 @@
 
 use super::file::{DiscoverySection, ExtrinsicSection, LearningSection};
 use super::problems::Problems;
-use babble::branches::BranchParams;
+use babble::discovery::branches::BranchParams;
 use babble::{LearningParams, Signal};
 
 pub(super) fn params(

@@ -78,7 +78,7 @@ pub struct Scenario {
     /// Empty unless `[[branches]]` are given.
     pub branches: Vec<BranchConfig>,
     /// Branch discovery over a whole reachable region (`[discovery]`).
-    pub discovery: Option<babble::branches::BranchParams>,
+    pub discovery: Option<babble::discovery::branches::BranchParams>,
     pub learning: LearningParams,
 }
 
@@ -179,7 +179,7 @@ eta = 0.2
         )
         .unwrap();
         let d = s.discovery.unwrap();
-        let rule = babble::branches::BranchParams::for_radius(0.2);
+        let rule = babble::discovery::branches::BranchParams::for_radius(0.2);
         assert_eq!(d.max_branches, 4);
         assert_eq!(
             (d.reach_m, d.patience_epochs),

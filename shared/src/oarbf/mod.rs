@@ -11,8 +11,16 @@
 //! - `simd`: the loops over the units (Eq. 5.1 activations, the output
 //!   layer) and their run-time dispatch to AVX-512, AVX2 or portable code;
 //! - `train`: unit insertion by parameter sharing and the gradient step;
-//! - `query`: the feedback-loop IK and FK queries.
+//! - `query`: the feedback-loop IK and FK queries;
+//! - [`associative`]: solution branches, one chapter-3 learner each, all
+//!   feeding one net (§5.2–5.3);
+//! - [`arbf`]: the offline ARBF baseline the thesis compares with (§5.4).
+//!
+//! Builds on [`crate::goal_babbling`]: the net learns from what its
+//! learners insert and sample; the learners know nothing of it.
 
+pub mod arbf;
+pub mod associative;
 mod params;
 mod query;
 mod simd;

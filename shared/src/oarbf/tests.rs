@@ -129,7 +129,7 @@ fn random_net(joints: usize, beta_x: f64, seed: u64) -> Oarbf {
         0.3,
     )
     .unwrap();
-    let mut rng = crate::rng::Rng::seed(seed);
+    let mut rng = crate::support::rng::Rng::seed(seed);
     let mut u = |s: f64| s * (2.0 * rng.uniform() - 1.0);
     for _ in 0..36 {
         let x = [u(1.0), u(1.0)];

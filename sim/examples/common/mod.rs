@@ -3,11 +3,11 @@
 
 use std::time::Instant;
 
-pub use babble::stats::{distance as dist, rmse};
+pub use babble::support::stats::{distance as dist, rmse};
 
 /// Quantile `p` of `v` (0 = min, 0.5 = median, 1 = max; type 7).
 pub fn pct(v: &[f64], p: f64) -> f64 {
-    babble::stats::quantile(v, p).expect("values to summarise")
+    babble::support::stats::quantile(v, p).expect("values to summarise")
 }
 
 /// Passes over the goals per repeat.

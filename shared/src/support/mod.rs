@@ -1,0 +1,12 @@
+//! Support code used by every chapter: reproducible random numbers and run
+//! seeds, result statistics, and saved learners.
+//!
+//! - [`rng`] and [`seeds`]: the generator and the seed of every run;
+//! - [`stats`]: distances, RMSE, quantiles, Welch's test;
+//! - [`frame`] and [`persist`]: the checksummed envelope of saved learners.
+
+pub mod frame;
+pub mod persist;
+pub mod rng;
+pub mod seeds;
+pub mod stats;
