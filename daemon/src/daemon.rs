@@ -10,6 +10,8 @@ use crate::safety;
 use crate::session::{DemoTry, Event, Session};
 use anyhow::{anyhow, Result};
 use babble::demos::strategy::{DemoVerdict as Verdict, Mode};
+use babble::support::brief;
+use babble_protocol::reason::Num;
 use babble_protocol::services::{self, STATUS};
 use babble_protocol::{
     run_mode, verdict, DemoVerdict, Status, Text, MAX_DIM, MAX_JOINTS, PROTOCOL_VERSION,
@@ -427,7 +429,8 @@ impl Daemon {
             }) => {
                 let msg = match &v {
                     Verdict::Known { error_m, .. } => {
-                        self.last_demo = format!("{goal:?}: known ({:.1} mm)", error_m * 1e3);
+                        self.last_demo =
+                            format!("{}: known ({})", brief::pos(&goal), brief::mm(*error_m));
                         demo_verdict(
                             verdict::KNOWN,
                             *error_m,
@@ -444,8 +447,11 @@ impl Daemon {
                         ..
                     } => {
                         self.last_demo = format!(
-                            "{goal:?}: novel ({:.1} mm, ND {nd:.2}, NND {nnd:.2})",
-                            error_m * 1e3
+                            "{}: novel ({}, ND {}, NND {})",
+                            brief::pos(&goal),
+                            brief::mm(*error_m),
+                            Num(*nd),
+                            Num(*nnd)
                         );
                         demo_verdict(
                             verdict::NOVEL,
@@ -459,7 +465,7 @@ impl Daemon {
                         )
                     }
                     Verdict::NoStatistics => {
-                        self.last_demo = format!("{goal:?}: no statistics yet");
+                        self.last_demo = format!("{}: no statistics yet", brief::pos(&goal));
                         demo_verdict(verdict::REJECTED, f64::NAN, 0.0, 0.0, "no error statistics yet (first epoch not finished); demonstrate again shortly")
                     }
                 };
@@ -479,11 +485,11 @@ impl Daemon {
     fn log_strategy_events(&mut self) {
         for ev in self.sess.gb_mut().take_events() {
             tracing::info!("strategy: {ev}");
-            self.strategy_event = ev.to_string();
+            self.strategy_event = ev.brief();
         }
-        for ev in self.sess.take_branch_events() {
-            tracing::info!("branch: {ev}");
-            self.strategy_event = ev;
+        for (full, brief) in self.sess.take_branch_events() {
+            tracing::info!("branch: {full}");
+            self.strategy_event = brief;
         }
     }
 

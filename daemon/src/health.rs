@@ -74,7 +74,8 @@ fn reporter(prefix: &str) -> Result<Reporter, String> {
 /// The text a stalled status carries.
 pub fn stall_reason(for_s: f64, waiting: u8) -> String {
     format!(
-        "stalled: no robot state taken for {for_s:.0} s while learning; waiting for {}",
+        "stalled: no robot state taken for {} s while learning; waiting for {}",
+        babble_protocol::reason::Num(for_s.round()),
         Waiting::name(waiting)
     )
 }

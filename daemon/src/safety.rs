@@ -7,15 +7,16 @@
 //!
 //! Allocation-free (the control loop calls it); positions in radians.
 
+use babble_protocol::reason::Num;
 use thiserror::Error;
 
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SafetyFault {
-    #[error("the learner produced a non-finite command (joint {joint}: {value}); holding, nothing was sent — `resume` retries the same command, restarting from the checkpoint discards it")]
+    #[error("the learner produced a non-finite command (joint {joint}: {}); holding, nothing was sent — `resume` retries the same command, restarting from the checkpoint discards it", Num(*.value))]
     NonFinite { joint: usize, value: f64 },
     #[error("the learner produced a command for {got} joints, the robot has {want}; holding")]
     Count { got: usize, want: usize },
-    #[error("the learner's command for joint {joint} ({value:.3} rad) lies far beyond its limits [{lo:.3}, {hi:.3}] (more than the joint's whole range): the learner is broken, holding — nothing was sent")]
+    #[error("the learner's command for joint {joint} ({} rad) lies far beyond its limits [{}, {}] (more than the joint's whole range): the learner is broken, holding — nothing was sent", Num(*.value), Num(*.lo), Num(*.hi))]
     FarBeyond {
         joint: usize,
         value: f64,

@@ -19,6 +19,7 @@
 use crate::learner::LearnError;
 use crate::learner::Learner;
 use babble::demos::strategy::DemoVerdict;
+use babble::support::brief;
 use babble::support::stats::distance as dist;
 use babble::support::stats::rmse;
 use babble::{BabbleError, GoalBabbling};
@@ -95,9 +96,9 @@ pub struct Session {
     test: Vec<Vec<f64>>,
     schedule: Vec<ScheduledBranch>,
     pending_home: Option<HomeChange>,
-    /// What happened to the branches (for logs and status), drained by
-    /// [`Session::take_branch_events`].
-    branch_events: Vec<String>,
+    /// What happened to the branches, in full (for the log) and brief (for
+    /// status), drained by [`Session::take_branch_events`].
+    branch_events: Vec<(String, String)>,
     phase: Phase,
     val_errors: Vec<f64>,
     test_errors: Vec<f64>,
@@ -174,7 +175,7 @@ impl Session {
     }
 
     /// Refuses goal-set changes (and demonstrations) with branch discovery.
-    /// The reason travels in a 120-byte `Text`.
+    /// The reason travels in a `Text` (TEXT_LEN bytes).
     pub fn fixed_goals(&self) -> Result<(), BabbleError> {
         if self.learner.branching().is_some() {
             return Err(BabbleError::Setup(FIXED_GOALS.into()));
@@ -196,7 +197,7 @@ impl Session {
     }
 
     /// Branch events since the last call.
-    pub fn take_branch_events(&mut self) -> Vec<String> {
+    pub fn take_branch_events(&mut self) -> Vec<(String, String)> {
         std::mem::take(&mut self.branch_events)
     }
 
@@ -259,17 +260,12 @@ impl Session {
             }
         };
         let reason = match &change {
-            HomeChange::Switch(b) if *b == a.active() => {
-                format!("branch {} ({:?}) explores already", b, a.branches()[*b].name)
+            HomeChange::Switch(b) => {
+                home_reason(*b, &a.branches()[*b].name, *b == a.active(), false, epoch)
             }
-            HomeChange::Switch(b) => format!(
-                "switching to branch {b} ({:?}) at the end of epoch {epoch}",
-                a.branches()[*b].name
-            ),
-            HomeChange::New { name, .. } => format!(
-                "new branch {} ({name:?}): at the end of epoch {epoch} the arm goes to its home posture, then explores from it",
-                a.branches().len()
-            ),
+            HomeChange::New { name, .. } => {
+                home_reason(a.branches().len(), name, false, true, epoch)
+            }
         };
         self.pending_home = match change {
             HomeChange::Switch(b) if b == a.active() => None,
@@ -401,8 +397,11 @@ impl Session {
                 let a = self.learner.assoc_mut().expect("branches are associative");
                 let b = a.add_branch(&name, &q, x)?;
                 a.switch_to(b)?;
-                self.branch_events.push(format!(
-                    "branch {b} ({name:?}) started at home posture {q:?} rad, x_home {x:?} m"
+                self.branch_events.push((
+                    format!(
+                        "branch {b} ({name:?}) started at home posture {q:?} rad, x_home {x:?} m"
+                    ),
+                    format!("branch {b} ({name:?}) started at x_home {}", brief::pos(x)),
                 ));
                 Ok(None)
             }
@@ -414,12 +413,15 @@ impl Session {
         self.val_rmse_m = self.learner.val_rmse(&self.val_errors);
         if let Learner::Branching(b) = &mut self.learner {
             for ev in b.take_events() {
-                self.branch_events.push(ev.to_string());
+                self.branch_events.push((ev.to_string(), ev.brief()));
             }
             let report = b.reach_report();
             self.unreached = report.iter().filter(|r| !r.reached).count() as u32;
-            self.reach =
-                babble::discovery::branches::reach_summary(&report, b.branch_params().reach_m);
+            self.reach = babble::discovery::branches::reach_summary(
+                &report,
+                b.branch_params().reach_m,
+                babble_protocol::TEXT_LEN,
+            );
         }
         self.test_rmse_m = if self.test_errors.is_empty() {
             f64::NAN
@@ -440,10 +442,8 @@ impl Session {
                 self.pending_home = None;
                 let a = self.learner.assoc_mut().expect("branches are associative");
                 a.switch_to(b)?;
-                self.branch_events.push(format!(
-                    "switched to branch {b} ({:?})",
-                    a.branches()[b].name
-                ));
+                let line = format!("switched to branch {b} ({:?})", a.branches()[b].name);
+                self.branch_events.push((line.clone(), line));
             }
             Some(HomeChange::New { .. }) => self.phase = Phase::Home,
             None => {}
@@ -454,5 +454,18 @@ impl Session {
             val_rmse_m: self.val_rmse_m,
             test_rmse_m: self.test_rmse_m,
         }))
+    }
+}
+
+/// What `set home` will do, for the operator: branch `b` named `name`
+/// explores already (`active`), is switched to, or is `new`, at the end of
+/// `epoch`.
+pub fn home_reason(b: usize, name: &str, active: bool, new: bool, epoch: u64) -> String {
+    if new {
+        format!("new branch {b} ({name:?}): at the end of epoch {epoch} the arm goes to its home posture, then explores from it")
+    } else if active {
+        format!("branch {b} ({name:?}) explores already")
+    } else {
+        format!("switching to branch {b} ({name:?}) at the end of epoch {epoch}")
     }
 }

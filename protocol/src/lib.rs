@@ -10,6 +10,7 @@ pub mod clock;
 pub mod layout;
 pub mod messages;
 pub mod node_leftovers;
+pub mod reason;
 pub mod repair;
 pub mod sd_notify;
 pub mod services;
@@ -24,14 +25,16 @@ use iceoryx2::prelude::ZeroCopySend;
 
 /// Bumped on any incompatible change of a message layout or meaning.
 /// Version 2 added `Status::strategy_event`; version 3 `branches`,
-/// `unreached` and `reach`.
-pub const PROTOCOL_VERSION: u32 = 3;
+/// `unreached` and `reach`; version 4 gave text fields 256 bytes.
+pub const PROTOCOL_VERSION: u32 = 4;
 /// Joint capacity of every message.
 pub const MAX_JOINTS: usize = 16;
 /// Task-space capacity of every message.
 pub const MAX_DIM: usize = 3;
-/// Capacity of text fields (reasons, names), bytes of UTF-8.
-pub const TEXT_LEN: usize = 120;
+/// Capacity of text fields (reasons, names), bytes of UTF-8: room for
+/// every reason babbled builds whole, at its longest (each builder's test
+/// checks it at its worst-case values).
+pub const TEXT_LEN: usize = 256;
 
 /// Fixed-capacity UTF-8 text, NUL-padded.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]

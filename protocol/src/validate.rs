@@ -4,6 +4,7 @@
 //! loop validates states on its hot path).
 
 use super::messages::*;
+use crate::reason::Num;
 use crate::{Text, MAX_DIM, MAX_JOINTS, PROTOCOL_VERSION};
 use thiserror::Error;
 
@@ -27,13 +28,13 @@ pub enum ProtocolError {
         got: usize,
         expected: usize,
     },
-    #[error("{what}: value {index} is not finite ({value})")]
+    #[error("{what}: value {index} is not finite ({})", Num(*.value))]
     NonFinite {
         what: &'static str,
         index: usize,
         value: f64,
     },
-    #[error("{what}: joint {index} = {value} rad is outside its limits [{lo}, {hi}]")]
+    #[error("{what}: joint {index} = {} rad is outside its limits [{}, {}]", Num(*.value), Num(*.lo), Num(*.hi))]
     JointLimit {
         what: &'static str,
         index: usize,
@@ -41,7 +42,7 @@ pub enum ProtocolError {
         lo: f64,
         hi: f64,
     },
-    #[error("{what}: coordinate {index} = {value} m is outside the workspace bounds [{lo}, {hi}]")]
+    #[error("{what}: coordinate {index} = {} m is outside the workspace bounds [{}, {}]", Num(*.value), Num(*.lo), Num(*.hi))]
     Workspace {
         what: &'static str,
         index: usize,
@@ -604,6 +605,87 @@ mod tests {
             if let Ok(v) = r {
                 prop_assert!(accepted_values_are_sane(&v, &l), "{:?}", v);
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod reason_length {
+    use super::*;
+    use crate::TEXT_LEN;
+
+    /// Every refusal fits a reason's [`crate::Text`] whole, at its longest:
+    /// the longest name any check here passes as `what`, the largest
+    /// counts and indices, and numbers of every magnitude.
+    #[test]
+    fn every_refusal_fits_its_text_at_its_longest() {
+        let src = include_str!("validate.rs");
+        let code = &src[..src.find("#[cfg(test)]").unwrap()];
+        // Every lowercase literal of the checks (the `what`s among them).
+        let longest = code
+            .split('"')
+            .skip(1)
+            .step_by(2)
+            .filter(|l| !l.is_empty() && l.chars().all(|c| c.is_ascii_lowercase() || c == ' '))
+            .map(str::len)
+            .max()
+            .unwrap();
+        let what: &'static str = Box::leak("w".repeat(longest).into_boxed_str());
+        let big = u32::MAX as usize;
+        let idx = MAX_JOINTS.max(MAX_DIM) - 1;
+        let values = [
+            f64::MAX,
+            -f64::MAX,
+            -5e-324,
+            -999_999.999_999_4,
+            f64::NAN,
+            f64::NEG_INFINITY,
+        ];
+        let mut errors = vec![
+            ProtocolError::Version { got: u32::MAX },
+            ProtocolError::Count {
+                what,
+                got: big,
+                expected: big,
+            },
+            ProtocolError::Code {
+                what,
+                code: u32::MAX,
+            },
+            ProtocolError::TooLarge {
+                what,
+                got: u32::MAX,
+                max: u32::MAX,
+            },
+            ProtocolError::Name("only ASCII letters, digits, '-', '_' and '.' are allowed"),
+        ];
+        for &value in &values {
+            errors.push(ProtocolError::NonFinite {
+                what,
+                index: idx,
+                value,
+            });
+            for &lo in &values {
+                errors.push(ProtocolError::JointLimit {
+                    what,
+                    index: idx,
+                    value,
+                    lo,
+                    hi: lo,
+                });
+                errors.push(ProtocolError::Workspace {
+                    what,
+                    index: idx,
+                    value,
+                    lo,
+                    hi: lo,
+                });
+            }
+        }
+        for e in errors {
+            let s = e.to_string();
+            assert!(s.len() <= TEXT_LEN, "{} bytes > {TEXT_LEN}: {s}", s.len());
+            assert_eq!(crate::Text::new(&s).as_string(), s);
         }
     }
 }

@@ -11,10 +11,10 @@ import ctypes
 
 import numpy as np
 
-PROTOCOL_VERSION = 3
+PROTOCOL_VERSION = 4
 MAX_JOINTS = 16
 MAX_DIM = 3
-TEXT_LEN = 120
+TEXT_LEN = 256
 
 
 class _Codes:

@@ -33,7 +33,7 @@ def unique_prefix(tag):
 
 
 def killed_pid(pid):
-    """Records a process this test killed with SIGKILL (tests/tests/python.rs
+    """Records a process this test killed with SIGKILL (tests/tests/process/python.rs
     checks that no IPC file of it is left)."""
     out = os.environ.get("BABBLE_KILLED_PIDS")
     if out:

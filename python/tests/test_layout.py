@@ -74,7 +74,7 @@ def test_the_pinned_iceoryx2_is_the_daemons():
 
 
 def test_text_is_cut_at_a_character_boundary_and_read_back():
-    t = m.Text.of("é" * 100)  # 200 bytes of UTF-8
-    assert str(t) == "é" * 60
+    t = m.Text.of("a" + "é" * 200)  # 401 bytes of UTF-8
+    assert str(t) == "a" + "é" * ((m.TEXT_LEN - 1) // 2)
     assert str(m.Text.of("plain")) == "plain"
     assert babble.__version__

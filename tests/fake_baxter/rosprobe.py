@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Small ROS 1 probes for tests/tests/baxter_ros.rs.
+"""Small ROS 1 probes for tests/tests/process/baxter_ros.rs.
 
   rosprobe.py demo FRAME X Y Z   publish one geometry_msgs/PointStamped on
                                  /babble/demo_goal (a vision node's output)

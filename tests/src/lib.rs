@@ -15,9 +15,9 @@ pub fn workspace() -> PathBuf {
 }
 
 /// Path to a workspace binary. The first call in a test process builds the
-/// workspace as `.ci/run` does (`--all-targets`: the same feature resolution
-/// as the test build, so an up-to-date tree is not rebuilt). `package` names the
-/// binary's crate, for the reader.
+/// workspace's binaries in the test's profile (`cargo test --workspace` has
+/// built them already, so an up-to-date tree is not rebuilt). `package`
+/// names the binary's crate, for the reader.
 pub fn bin(_package: &str, name: &str) -> PathBuf {
     static BUILT: OnceLock<()> = OnceLock::new();
     let exe = std::env::current_exe().unwrap();
@@ -38,6 +38,81 @@ pub fn bin(_package: &str, name: &str) -> PathBuf {
     let path = profile_dir.join(name);
     assert!(path.exists(), "{} missing after build", path.display());
     path
+}
+
+/// What a test needs from the system, beyond a Rust toolchain and python3.
+pub struct Needs {
+    /// Shown in the skip line: what is missing.
+    pub what: &'static str,
+    /// The Debian package(s) that bring it.
+    pub package: &'static str,
+    /// The environment variable that makes its absence a failure;
+    /// `.ci/run` sets every such flag.
+    pub flag: &'static str,
+}
+
+impl Needs {
+    /// True when `present`. Otherwise the test should return: this says
+    /// loudly on stderr what would run it and which package brings it, or
+    /// panics when the flag is set (CI must run the test, never skip it).
+    pub fn met(&self, test: &str, present: bool) -> bool {
+        if present {
+            return true;
+        }
+        assert!(
+            std::env::var_os(self.flag).is_none(),
+            "{} is set but {} is missing: apt-get install {} (see .ci/run)",
+            self.flag,
+            self.what,
+            self.package
+        );
+        eprintln!(
+            "\n\n*** SKIPPED {test}: no {} here; `apt-get install {}` runs it ({} makes this a failure) ***\n\n",
+            self.what, self.package, self.flag
+        );
+        false
+    }
+}
+
+/// `systemd-analyze` (Debian's systemd), for the unit checks.
+pub const SYSTEMD_ANALYZE: Needs = Needs {
+    what: "systemd-analyze",
+    package: "systemd",
+    flag: "BABBLE_REQUIRE_SYSTEMD",
+};
+
+/// Python's venv and ensurepip (Debian's python3-venv), for the Python
+/// package's tests.
+pub const PYTHON_VENV: Needs = Needs {
+    what: "Python venv (python3 -m venv)",
+    package: "python3-venv",
+    flag: "BABBLE_REQUIRE_PYTHON",
+};
+
+/// `name` is an executable on PATH.
+pub fn on_path(name: &str) -> bool {
+    std::env::var_os("PATH").is_some_and(|p| {
+        std::env::split_paths(&p).any(|d| {
+            let f = d.join(name);
+            f.is_file()
+                && f.metadata().is_ok_and(|m| {
+                    use std::os::unix::fs::PermissionsExt;
+                    m.permissions().mode() & 0o111 != 0
+                })
+        })
+    })
+}
+
+/// The Python interpreter the tests use (`BABBLE_PYTHON`, default
+/// `python3`) has `venv` and `ensurepip`.
+pub fn python_has_venv() -> bool {
+    let python = std::env::var("BABBLE_PYTHON").unwrap_or_else(|_| "python3".into());
+    std::process::Command::new(python)
+        .args(["-c", "import venv, ensurepip"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
 }
 
 /// A scratch directory removed on drop.

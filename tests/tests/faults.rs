@@ -190,6 +190,13 @@ struct Tally {
 
 #[test]
 fn the_daemon_keeps_learning_while_neighbours_clients_and_its_robot_die() {
+    // Its Python clients need a virtual environment with the package.
+    if !babble_tests::PYTHON_VENV.met(
+        "the_daemon_keeps_learning_while_neighbours_clients_and_its_robot_die",
+        std::env::var_os("BABBLE_PYTHON_VENV").is_some() || babble_tests::python_has_venv(),
+    ) {
+        return;
+    }
     let secs: u64 = std::env::var("BABBLE_FAULT_SECS")
         .ok()
         .and_then(|s| s.parse().ok())

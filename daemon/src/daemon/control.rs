@@ -51,7 +51,10 @@ impl Daemon {
                     ),
                     &[],
                 ),
-                Err(e) => control_answer(answer::REJECTED, &format!("save failed: {e:#}"), &[]),
+                Err(e) => {
+                    tracing::error!("save failed: {e:#}");
+                    control_answer(answer::REJECTED, &crate::queries::save_failed_reason(&e), &[])
+                }
             },
             Control::SetHome { q, name } => {
                 match self.sess.request_home(&name.as_string(), q.as_slice()) {

@@ -1,6 +1,6 @@
 //! IK and FK answers from the model snapshot.
 
-use super::answers::{kin_answer, observed_reason, outside_note};
+use super::answers::{feedback_reason, kin_answer, observed_reason, outside_note};
 use super::model::{Model, Scratches};
 use babble::discovery::forward_check::Checked;
 use babble_protocol::validate::Valid;
@@ -161,11 +161,7 @@ pub(super) fn ik(model: &Model, v: Valid, s: &mut Scratches) -> KinematicsAnswer
             a.converged = o.converged as u32;
             a.solver = solver::OARBF;
             if !o.converged {
-                a.reason = Text::new(&format!(
-                    "feedback loop stopped after {} iterations, {:.1} mm from the target (not converged)",
-                    o.iterations,
-                    o.residual * 1e3
-                ));
+                a.reason = Text::new(&feedback_reason(o.iterations as u32, o.residual));
             }
         }
     }

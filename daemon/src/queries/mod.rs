@@ -15,7 +15,7 @@ mod kinematics;
 mod model;
 
 use answers::kin_answer;
-pub use answers::{control_answer, demo_verdict};
+pub use answers::{control_answer, demo_verdict, save_failed_reason};
 use kinematics::{fk, ik};
 pub use model::{Model, Scratches, SharedModel};
 
@@ -245,10 +245,7 @@ pub fn run(
                 }
                 Ok(_) => unreachable!("a position validates to a goal"),
                 Err(e) => ToLoop::DemoRefused {
-                    reason: format!(
-                        "observed demonstration {:?} rejected: {e}",
-                        &p.x[..(p.dim as usize).min(MAX_DIM)]
-                    ),
+                    reason: answers::demo_refused(&p.x[..(p.dim as usize).min(MAX_DIM)], &e),
                 },
             };
             let _ = ch.to_loop.try_send(msg);

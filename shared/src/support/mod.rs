@@ -3,8 +3,10 @@
 //!
 //! - [`rng`] and [`seeds`]: the generator and the seed of every run;
 //! - [`stats`]: distances, RMSE, quantiles, Welch's test;
+//! - [`brief`]: bounded one-line texts for status fields;
 //! - [`frame`] and [`persist`]: the checksummed envelope of saved learners.
 
+pub mod brief;
 pub mod frame;
 pub mod persist;
 pub mod rng;

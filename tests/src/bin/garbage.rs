@@ -1,7 +1,7 @@
 //! Sends arbitrary bit patterns as every message type babbled receives
 //! (state and demo_observed samples, ik/fk/demo/control requests), half of
 //! them with a valid protocol version so validation has to look further.
-//! For tests/tests/garbage.rs. Usage: garbage PREFIX SECONDS SEED
+//! For tests/tests/process/garbage.rs. Usage: garbage PREFIX SECONDS SEED
 //! Prints how many messages of each kind it sent.
 
 use babble_protocol::services::{self, CONTROL, DEMO, DEMO_OBSERVED, FK, IK, QUERY, STATE};

@@ -1,6 +1,7 @@
 //! The strategy's modes and what it tells the learner: episodes, demo
 //! verdicts and actions, and the typed events with their reasons.
 
+use crate::support::brief::{list, mm, pos};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -150,10 +151,103 @@ impl fmt::Display for StrategyEvent {
     }
 }
 
-/// What the learner must do after [`Strategy::judge_demo`].
+/// What the learner must do after [`Strategy::judge_demo`](super::Strategy::judge_demo).
 #[derive(Debug, Clone, PartialEq)]
 pub enum DemoAction {
     Nothing,
     /// Add this position to G (it gets the returned index).
     AddGoal,
+}
+
+impl StrategyEvent {
+    /// The event in at most [`crate::support::brief::BRIEF_LEN`] bytes, for
+    /// the daemon's status: positions to 0.1 mm, goal lists as their first
+    /// three and a count, the phrase of each transition as in `Display`,
+    /// which has it in full, for the log.
+    pub fn brief(&self) -> String {
+        use StrategyEvent::*;
+        match self {
+            DemoKnown {
+                goal,
+                error_m,
+                e_thr_m,
+            } => {
+                format!(
+                    "demo {} known: {} <= E_thr {}",
+                    pos(goal),
+                    mm(*error_m),
+                    mm(*e_thr_m)
+                )
+            }
+            DemoNovel {
+                goal,
+                index,
+                error_m,
+                e_thr_m,
+                joined,
+                ..
+            } => format!(
+                "demo {} novel: {} > E_thr {}; goal {index}{}",
+                pos(goal),
+                mm(*error_m),
+                mm(*e_thr_m),
+                if *joined { " joined G_train" } else { "" }
+            ),
+            DemoMerged { goal, into } => format!("demo {} merged into goal {into}", pos(goal)),
+            DemoNoStatistics { goal } => {
+                format!("demo {} not judged: no validation errors yet", pos(goal))
+            }
+            ExtrinsicEntered {
+                epoch,
+                e_thr_m,
+                novel,
+                auxiliary,
+            } => format!(
+                "epoch {epoch}: extrinsic phase entered for goals {} (E_thr {}), {} auxiliary",
+                list(novel),
+                mm(*e_thr_m),
+                auxiliary.len()
+            ),
+            ExtrinsicCompleted {
+                epoch,
+                epochs,
+                joined,
+            } => format!(
+                "epoch {epoch}: extrinsic phase done ({epochs} epochs), goals {} joined",
+                list(joined)
+            ),
+            ExtrinsicAbandoned {
+                epoch, still_novel, ..
+            } => format!(
+                "epoch {epoch}: extrinsic episode stopped at max_epochs, goals {} still novel",
+                list(still_novel)
+            ),
+            SwitchedBack {
+                epoch,
+                train_rmse_m,
+                baseline_rmse_m,
+                joined,
+            } => format!(
+                "epoch {epoch}: switched back to intrinsic ({} > {}), goals {} joined",
+                mm(*train_rmse_m),
+                mm(*baseline_rmse_m),
+                list(joined)
+            ),
+            ExtrinsicResumed {
+                epoch,
+                novel,
+                train_rmse_m,
+                plateau,
+                ..
+            } => format!(
+                "epoch {epoch}: G_train {} ({}), goals {} novel: extrinsic phase resumed",
+                if *plateau { "plateau" } else { "recovered" },
+                mm(*train_rmse_m),
+                list(novel)
+            ),
+            RecoveryCompleted { epoch, epochs } => {
+                format!("epoch {epoch}: nothing novel any more; episode over after {epochs} epochs")
+            }
+        }
+    }
 }

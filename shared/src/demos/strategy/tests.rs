@@ -386,3 +386,83 @@ fn an_abandoned_episode_names_its_best_map() {
     );
     assert!(abandoned.to_string().contains("best map (epoch 9"));
 }
+
+/// Every event's brief line fits the status field at its worst: epochs at
+/// u64::MAX, the last goal index, positions and errors of any size, lists
+/// of every goal.
+#[test]
+fn every_brief_event_fits_its_status_field() {
+    use crate::goal_babbling::learner::MAX_GOALS;
+    use crate::support::brief::BRIEF_LEN;
+    let g = MAX_GOALS - 1;
+    let e = u64::MAX;
+    let all: Vec<usize> = (0..MAX_GOALS).rev().collect();
+    let mut events = Vec::new();
+    for goal in [vec![-1e300; 3], vec![f64::NAN; 3], vec![-999.9999; 3]] {
+        for m in [f64::MAX, f64::NAN, -999.0, 1e-300] {
+            events.extend([
+                StrategyEvent::DemoKnown {
+                    goal: goal.clone(),
+                    error_m: m,
+                    e_thr_m: m,
+                },
+                StrategyEvent::DemoNovel {
+                    goal: goal.clone(),
+                    index: g,
+                    error_m: m,
+                    e_thr_m: m,
+                    nd: m,
+                    nnd: m,
+                    joined: true,
+                },
+                StrategyEvent::DemoMerged {
+                    goal: goal.clone(),
+                    into: g,
+                },
+                StrategyEvent::DemoNoStatistics { goal: goal.clone() },
+            ]);
+        }
+    }
+    for m in [f64::MAX, -999.0] {
+        events.extend([
+            StrategyEvent::ExtrinsicEntered {
+                epoch: e,
+                e_thr_m: m,
+                novel: all.clone(),
+                auxiliary: all.clone(),
+            },
+            StrategyEvent::ExtrinsicCompleted {
+                epoch: e,
+                epochs: e,
+                joined: all.clone(),
+            },
+            StrategyEvent::ExtrinsicAbandoned {
+                epoch: e,
+                epochs: e,
+                still_novel: all.clone(),
+                best: Some((e, g, m)),
+            },
+            StrategyEvent::SwitchedBack {
+                epoch: e,
+                train_rmse_m: m,
+                baseline_rmse_m: m,
+                joined: all.clone(),
+            },
+            StrategyEvent::ExtrinsicResumed {
+                epoch: e,
+                novel: all.clone(),
+                auxiliary: all.clone(),
+                train_rmse_m: m,
+                plateau: true,
+            },
+            StrategyEvent::RecoveryCompleted {
+                epoch: e,
+                epochs: e,
+            },
+        ]);
+    }
+    for ev in events {
+        let b = ev.brief();
+        assert!(b.len() <= BRIEF_LEN, "{} bytes > {BRIEF_LEN}: {b}", b.len());
+    }
+}

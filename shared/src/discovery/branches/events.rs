@@ -1,5 +1,6 @@
 //! What branch discovery did, with its reason (opened, damped, rolled back).
 
+use crate::support::brief::{mm, pos};
 use serde::{Deserialize, Serialize};
 
 /// What branch discovery did, with its reason.
@@ -52,6 +53,46 @@ impl std::fmt::Display for BranchEvent {
                 "epoch {epoch}: branch {branch}'s error blew up ({:.1} mm against {:.1} mm): back to its best snapshot",
                 rmse_m * 1e3,
                 snapshot_rmse_m * 1e3
+            ),
+        }
+    }
+}
+
+impl BranchEvent {
+    /// The event in at most [`crate::support::brief::BRIEF_LEN`] bytes, for
+    /// the daemon's status; `Display` has it in full, for the log.
+    pub fn brief(&self) -> String {
+        match self {
+            BranchEvent::Opened {
+                branch,
+                epoch,
+                goal,
+                error_m,
+                x_home,
+                ..
+            } => format!(
+                "epoch {epoch}: branch {branch} opened for goal {goal} ({}) at {}",
+                mm(*error_m),
+                pos(x_home)
+            ),
+            BranchEvent::Damped {
+                branch,
+                goal,
+                epoch,
+                error_m,
+            } => format!(
+                "epoch {epoch}: branch {branch} damped goal {goal} ({})",
+                mm(*error_m)
+            ),
+            BranchEvent::RolledBack {
+                branch,
+                epoch,
+                rmse_m,
+                snapshot_rmse_m,
+            } => format!(
+                "epoch {epoch}: branch {branch} back to its snapshot ({} against {})",
+                mm(*rmse_m),
+                mm(*snapshot_rmse_m)
             ),
         }
     }

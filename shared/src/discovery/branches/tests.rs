@@ -411,3 +411,96 @@ fn rule_follows_the_radius() {
     assert!((b.reach_m - 0.02).abs() < 1e-12 && (b.memory_cell_m - 0.1).abs() < 1e-12);
     assert!(b.problems().is_empty());
 }
+
+/// The reach line fits its length at its longest (1000 goals, none reached,
+/// errors of any size) and lists the worst goals whole, never a cut one.
+#[test]
+fn the_reach_line_fits_its_length_and_lists_whole_goals() {
+    let line = |errors: &[f64], reach_m: f64, max_len: usize| {
+        let report: Vec<GoalReach> = errors
+            .iter()
+            .enumerate()
+            .map(|(i, &e)| GoalReach {
+                goal: i,
+                position: vec![0.0; 3],
+                best_error_m: e,
+                branch: 0,
+                reached: e <= reach_m,
+            })
+            .collect();
+        reach_summary(&report, reach_m, max_len)
+    };
+    assert_eq!(
+        line(&[0.001, 0.002], 0.01, 120),
+        "all 2 goals reached below 10.0 mm"
+    );
+    assert_eq!(
+        line(&[0.001, 0.05, 0.02], 0.01, 120),
+        "2 of 3 goals not reached below 10.0 mm: #1 50 mm, #2 20 mm"
+    );
+    assert_eq!(
+        line(&[f64::MAX, 1e299], 1e300, 120),
+        "1 of 2 goals not reached below > 1e6 mm: #0 > 1e6 mm"
+    );
+    let worst: Vec<f64> = (0..1000)
+        .map(|i| if i % 2 == 0 { f64::MAX } else { 1e3 + i as f64 })
+        .collect();
+    for max_len in [60, 80, 120] {
+        let s = line(&worst, 1e-3, max_len);
+        assert!(s.len() <= max_len, "{} > {max_len}: {s}", s.len());
+        assert!(
+            s.starts_with("1000 of 1000 goals not reached below 1.0 mm:"),
+            "{s}"
+        );
+        assert!(s.ends_with('…'), "{s}");
+        if max_len == 120 {
+            assert!(s.contains("#0 > 1e6 mm, #2 > 1e6 mm, #4 > 1e6 mm"), "{s}");
+        }
+        // Every listed goal is whole: "#index error mm".
+        for item in s
+            .split(':')
+            .nth(1)
+            .unwrap()
+            .split(',')
+            .filter(|i| i.contains('#'))
+        {
+            assert!(item.trim().ends_with(" mm"), "{item:?} in {s}");
+        }
+    }
+}
+
+/// Every branch event's brief line fits the status field at its worst
+/// (epoch u64::MAX, the largest anchor-addressable branch, the last goal).
+#[test]
+fn every_brief_branch_event_fits_its_status_field() {
+    use crate::goal_babbling::learner::MAX_GOALS;
+    use crate::support::brief::BRIEF_LEN;
+    let (epoch, branch, goal) = (u64::MAX, u16::MAX as usize, MAX_GOALS - 1);
+    for m in [f64::MAX, f64::NAN, -999.0] {
+        for ev in [
+            BranchEvent::Opened {
+                branch,
+                epoch,
+                goal,
+                error_m: m,
+                x_home: vec![-1e300; 3],
+                distance_m: m,
+            },
+            BranchEvent::Damped {
+                branch,
+                goal,
+                epoch,
+                error_m: m,
+            },
+            BranchEvent::RolledBack {
+                branch,
+                epoch,
+                rmse_m: m,
+                snapshot_rmse_m: m,
+            },
+        ] {
+            let b = ev.brief();
+            assert!(b.len() <= BRIEF_LEN, "{} bytes > {BRIEF_LEN}: {b}", b.len());
+        }
+    }
+}

@@ -337,7 +337,7 @@ fn observed_demonstrations_are_judged_like_client_demos() {
     );
     assert!(d.terminate().success());
     let text = std::fs::read_to_string(&log).unwrap();
-    assert!(text.contains("[0.95, 0.1]: novel"), "{text}");
+    assert!(text.contains("[0.9500, 0.1000] m: novel"), "{text}");
     assert!(text.contains("extrinsic phase entered"), "{text}");
     assert!(text.contains("outside the workspace bounds"), "{text}");
 }

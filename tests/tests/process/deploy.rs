@@ -215,6 +215,12 @@ fn verify(root: &Path) -> Output {
 
 #[test]
 fn units_pass_systemd_analyze_verify() {
+    if !babble_tests::SYSTEMD_ANALYZE.met(
+        "units_pass_systemd_analyze_verify",
+        babble_tests::on_path("systemd-analyze"),
+    ) {
+        return;
+    }
     let dir = TempDir::new("verify");
     let root = verifiable_root(&dir, &[]);
     let out = verify(&root);

@@ -27,6 +27,12 @@ fn run(cmd: &mut Command, what: &str) -> String {
 
 #[test]
 fn pip_install_in_a_fresh_venv_then_pytest_against_real_daemons() {
+    if !babble_tests::PYTHON_VENV.met(
+        "pip_install_in_a_fresh_venv_then_pytest_against_real_daemons",
+        babble_tests::python_has_venv(),
+    ) {
+        return;
+    }
     let dir = TempDir::new("python");
     let bins = bin("babbled", "babbled").parent().unwrap().to_path_buf();
     bin("babble-sim", "babble-sim");

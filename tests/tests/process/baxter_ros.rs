@@ -257,7 +257,7 @@ fn daemon_learns_on_a_fake_baxter_over_ros() {
         })
         .expect("the demonstration did not reach the daemon");
     assert!(
-        !v.last_demo.as_string().contains("0.7,"),
+        !v.last_demo.as_string().contains("0.7000,"),
         "{}",
         v.last_demo.as_string()
     );
