@@ -66,9 +66,15 @@ impl Needs {
             self.what,
             self.package
         );
-        eprintln!(
-            "\n\n*** SKIPPED {test}: no {} here; `apt-get install {}` runs it ({} makes this a failure) ***\n\n",
-            self.what, self.package, self.flag
+        // Straight to stderr: the test harness captures eprintln! of a
+        // passing test, and a skip must show.
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "\n*** SKIPPED {test}: no {} here; `apt-get install {}` runs it ({} makes this a failure) ***\n",
+            self.what,
+            self.package,
+            self.flag
         );
         false
     }
@@ -83,10 +89,19 @@ pub const SYSTEMD_ANALYZE: Needs = Needs {
 
 /// Python's venv and ensurepip (Debian's python3-venv), for the Python
 /// package's tests.
+///
+/// (ROS 1 for the Baxter adapter's test: [`ROS1`].)
 pub const PYTHON_VENV: Needs = Needs {
     what: "Python venv (python3 -m venv)",
     package: "python3-venv",
     flag: "BABBLE_REQUIRE_PYTHON",
+};
+
+/// Debian's ROS 1 (rosmaster, rospy), for the Baxter adapter's test.
+pub const ROS1: Needs = Needs {
+    what: "rosmaster or rospy",
+    package: "ros-core python3-rospy python3-rosmaster (and the message packages .ci/run lists)",
+    flag: "BABBLE_REQUIRE_ROS",
 };
 
 /// `name` is an executable on PATH.

@@ -138,12 +138,7 @@ fn stop_adapter(p: Proc, log: &Path) -> (String, Vec<String>) {
 
 #[test]
 fn daemon_learns_on_a_fake_baxter_over_ros() {
-    if !ros_available() {
-        assert!(
-            std::env::var_os("BABBLE_REQUIRE_ROS").is_none(),
-            "BABBLE_REQUIRE_ROS is set but rosmaster/rospy are missing (apt-get install ros-core python3-rospy ...; see .ci/run)"
-        );
-        eprintln!("\n\n*** SKIPPED baxter_ros: no rosmaster or rospy here (.ci/run installs Debian's ROS 1 packages) ***\n\n");
+    if !babble_tests::ROS1.met("daemon_learns_on_a_fake_baxter_over_ros", ros_available()) {
         return;
     }
     let dir = TempDir::new("ros");
