@@ -11,6 +11,7 @@ pub const DEFAULT_PREFIX: &str = "babble";
 pub const DEFAULT_RATE_HZ: f64 = 100.0;
 pub const DEFAULT_SETTLE_TOL_RAD: f64 = 2e-3;
 pub const DEFAULT_DWELL_S: f64 = babble_robots::motion::DEFAULT_SETTLE_S;
+pub const DEFAULT_SETTLE_TIMEOUT_S: f64 = 2.0;
 pub const DEFAULT_CONNECT_TIMEOUT_S: f64 = 10.0;
 /// The sample log's fsync bounds: a power cut loses at most 50 ms or 1000
 /// records (a robot's sample takes longer than 50 ms, so there every
@@ -86,6 +87,12 @@ pub struct Options {
     #[arg(long)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dwell_s: Option<f64>,
+    /// Real-time mode: a movement not settled this long (s) after its
+    /// trajectory ended is not learned from; the same command is tried
+    /// again (three times, then babbled holds) [default: 2].
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub settle_timeout_s: Option<f64>,
     /// Seconds to wait for the robot before giving up [default: 10].
     #[arg(long)]
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -169,6 +176,9 @@ fn default_settle_tol() -> f64 {
 fn default_dwell_s() -> f64 {
     DEFAULT_DWELL_S
 }
+fn default_settle_timeout_s() -> f64 {
+    DEFAULT_SETTLE_TIMEOUT_S
+}
 fn default_connect_timeout_s() -> f64 {
     DEFAULT_CONNECT_TIMEOUT_S
 }
@@ -206,6 +216,9 @@ pub struct Settings {
     /// ...for this long (s).
     #[serde(default = "default_dwell_s")]
     pub dwell_s: f64,
+    /// Not settled this long after the trajectory (s): tried again.
+    #[serde(default = "default_settle_timeout_s")]
+    pub settle_timeout_s: f64,
     #[serde(default = "default_connect_timeout_s")]
     pub connect_timeout_s: f64,
     pub max_epochs: Option<u64>,
@@ -282,6 +295,12 @@ impl Settings {
             bail!(
                 "dwell_s {}: must be a finite number >= 0 (seconds)",
                 self.dwell_s
+            );
+        }
+        if !(self.settle_timeout_s > 0.0 && self.settle_timeout_s <= 3_600.0) {
+            bail!(
+                "settle_timeout_s {}: must lie in (0, 3600] seconds",
+                self.settle_timeout_s
             );
         }
         if !(self.connect_timeout_s > 0.0 && self.connect_timeout_s <= 86_400.0) {
@@ -366,6 +385,7 @@ mod tests {
             "rt_priority = 100",
             "settle_tol_rad = 0.0",
             "dwell_s = -1.0",
+            "settle_timeout_s = 0.0",
             "connect_timeout_s = inf",
             "max_epochs = 0",
             "max_movements = 0",

@@ -26,6 +26,7 @@ use std::time::{Duration, Instant};
 
 mod control;
 mod fault;
+mod settle;
 
 pub use fault::LearnerFault;
 
@@ -60,6 +61,8 @@ pub struct Daemon {
     /// and waits for its observation; asking for another would break the
     /// replay of the log).
     unsent: Option<(Vec<f64>, u32)>,
+    /// Unsettled tries of the command under way, in a row.
+    unsettled_tries: u32,
     /// Testing only: corrupts the learner's output before the safety layer.
     pub fault_injection: Option<LearnerFault>,
     /// Testing only (`--fault-hang-after-s`): from then on the learner
@@ -133,6 +136,7 @@ impl Daemon {
             stats: w.stats,
             safety_fault: None,
             unsent: None,
+            unsettled_tries: 0,
             fault_injection: None,
             refused_demos: 0,
             joint_limits: w.joint_limits,
@@ -388,6 +392,7 @@ impl Daemon {
     /// should stop (--max-epochs or --max-movements reached).
     pub fn observe(&mut self, x: &[f64]) -> Result<bool> {
         self.stats.observations.fetch_add(1, Ordering::Relaxed);
+        self.unsettled_tries = 0;
         self.store.log(&Record::Observe {
             q: self.sess.last_command().to_vec(),
             x: x.to_vec(),

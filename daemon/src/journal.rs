@@ -81,6 +81,13 @@ pub enum Record {
         robot_time_s: f64,
         at: Vec<f64>,
     },
+    /// The arm did not settle on `q` (rad), a movement of kind `kind`
+    /// (index into `babble_robots::motion::MOVE_KINDS`): counted, not
+    /// learned from; the same command is tried again.
+    Unsettled {
+        kind: u32,
+        q: Vec<f64>,
+    },
 }
 
 #[derive(Debug, Error)]
@@ -303,6 +310,10 @@ mod tests {
             },
             Record::AddGoal { x: vec![0.0, 0.9] },
             Record::RemoveGoal { index: 4 },
+            Record::Unsettled {
+                kind: 2,
+                q: vec![0.1, -0.2],
+            },
         ];
         for r in &want {
             j.append(r).unwrap();

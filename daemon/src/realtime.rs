@@ -5,7 +5,9 @@
 //! ros2_control), read states, advance a quintic trajectory toward the
 //! current target under the joint velocity limits, send the set-point. When
 //! the arm has settled on the target (measured joints within tolerance for a
-//! dwell time), the observation goes to the learner.
+//! dwell time), the observation goes to the learner; one that did not
+//! settle by the settle timeout is counted and tried again, never learned
+//! from (`daemon/settle.rs`).
 //!
 //! Hand-over without locks or allocation: the learner and the loop exchange
 //! fixed-size values through lock-free bounded queues (`ArrayQueue`) and the
@@ -389,9 +391,13 @@ pub const ESTOP_REASON: &str =
     "robot reports e-stop or disabled: holding (no commands sent) until it is released";
 
 /// The learner side of real-time mode (runs on the daemon's main thread).
-pub fn learn(d: &mut Daemon, sh: &Shared) -> Result<()> {
+///
+/// `settle_tol` (rad): an observation that did not settle within it is
+/// not learned from ([`Daemon::unsettled`]).
+pub fn learn(d: &mut Daemon, sh: &Shared, settle_tol: f64) -> Result<()> {
     let mut outstanding = false;
-    let mut unsettled = 0u64;
+    // The command under way (rad) and its mode.
+    let mut sent = (Joints::from_slice(&[]), 0u32);
     let mut overruns_seen = 0u64;
     let mut last_overrun_check = std::time::Instant::now();
     while !sh.stop.load(Ordering::Relaxed) {
@@ -432,16 +438,15 @@ pub fn learn(d: &mut Daemon, sh: &Shared) -> Result<()> {
         }
         if let Some(obs) = sh.to_learner.pop() {
             outstanding = false;
-            if !obs.settled {
-                unsettled += 1;
-                if unsettled <= 10 || unsettled.is_power_of_two() {
-                    tracing::warn!(unsettled, "sample taken without settling (settle timeout)");
-                }
-            }
             d.q_now.copy_from_slice(obs.q.as_slice());
             d.x_now.copy_from_slice(obs.x.as_slice());
             sh.stats.waiting_for(Waiting::LEARNER);
-            if d.observe(obs.x.as_slice())? {
+            let stop = if obs.settled {
+                d.observe(obs.x.as_slice())?
+            } else {
+                d.unsettled(obs.q.as_slice(), sent.0.as_slice(), sent.1, settle_tol)?
+            };
+            if stop {
                 return Ok(());
             }
         }
@@ -450,11 +455,9 @@ pub fn learn(d: &mut Daemon, sh: &Shared) -> Result<()> {
             d.handle_requests()?;
             if !d.paused {
                 if let Some((q, m)) = d.next_safe_command() {
+                    sent = (Joints::from_slice(&q), m);
                     sh.to_loop
-                        .push(Target {
-                            q: Joints::from_slice(&q),
-                            mode: m,
-                        })
+                        .push(Target { q: sent.0, mode: m })
                         .map_err(|_| anyhow!("target queue full"))?;
                     outstanding = true;
                 }

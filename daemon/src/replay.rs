@@ -8,7 +8,7 @@
 use crate::journal::Record;
 use crate::session::{DemoTry, Session};
 use anyhow::{bail, Result};
-use babble_robots::motion::Ledger;
+use babble_robots::motion::{Ledger, MoveKind};
 
 #[derive(Debug, Default, PartialEq)]
 pub struct Replayed {
@@ -76,6 +76,19 @@ pub fn replay(sess: &mut Session, records: &[Record], stop: &dyn Fn() -> bool) -
                 r.home_requests += 1;
             }
             Record::Test => sess.request_test(),
+            Record::Unsettled { kind, q } => {
+                let Some(kind) = MoveKind::from_index(*kind) else {
+                    bail!("record {k}: an unsettled movement of kind {kind}, which this build does not know; move the state directory aside");
+                };
+                if q.len() != sess.clock_at().len() {
+                    bail!(
+                        "record {k}: an unsettled movement of {} joints on a {}-joint arm; move the state directory aside",
+                        q.len(),
+                        sess.clock_at().len()
+                    );
+                }
+                sess.count_try(kind, q);
+            }
             Record::Movements {
                 counts,
                 robot_time_s,

@@ -188,7 +188,7 @@ pub fn run(
             max_velocity: sc.max_velocity.clone(),
             settle_tol: args.settle_tol,
             dwell_s: args.dwell_s,
-            settle_timeout_s: 2.0,
+            settle_timeout_s: args.settle_timeout_s,
             silence_s: 0.5,
             min_motion_s: sc.motion_time_s,
             stall_after,
@@ -244,10 +244,10 @@ pub fn run(
         watchdog.ready(&ready_status(&d, &args.prefix), stats.clone(), stop.clone());
         stats.set_phase(Phase::LEARNING);
         // A sample is one motion: allow several before calling it a stall.
-        let per_sample = 2.0 + sc.motion_time_s + args.dwell_s;
+        let per_sample = args.settle_timeout_s + sc.motion_time_s + args.dwell_s;
         let stall = health::STALL_AFTER.max(Duration::from_secs_f64(4.0 * per_sample));
         let h = health::spawn(&args.prefix, stall, stats.clone(), stop.clone());
-        let r = realtime::learn(&mut d, &sh);
+        let r = realtime::learn(&mut d, &sh, args.settle_tol);
         (d, q, r.map(|_| Some((rt, outbox))), h)
     };
     stop.store(true, Ordering::Relaxed);

@@ -208,6 +208,21 @@ impl Session {
         self.pace.clock.at()
     }
 
+    /// An unsettled try of the command under way: counted (kind and robot
+    /// time: the arm moved) and not learned from. Returns what is logged,
+    /// so that a replay counts it too ([`count_try`](Self::count_try)).
+    pub fn unsettled(&mut self) -> (MoveKind, Vec<f64>) {
+        let (kind, q) = (self.move_kind(), self.command.clone());
+        self.count_try(kind, &q);
+        (kind, q)
+    }
+
+    /// Counts one movement of `kind` to `q` (rad) that taught nothing.
+    pub fn count_try(&mut self, kind: MoveKind, q: &[f64]) {
+        let t = self.pace.clock.move_to(q);
+        self.ledger.add(kind, t);
+    }
+
     /// What the movement under way is for.
     fn move_kind(&self) -> MoveKind {
         match self.phase {

@@ -56,6 +56,10 @@ pub const MOVE_KINDS: [MoveKind; 6] = [
 ];
 
 impl MoveKind {
+    /// The kind at `i` in [`MOVE_KINDS`] (as logged), if any.
+    pub fn from_index(i: u32) -> Option<MoveKind> {
+        MOVE_KINDS.get(i as usize).copied()
+    }
     pub fn name(self) -> &'static str {
         match self {
             MoveKind::Training => "training",

@@ -94,6 +94,14 @@ enum Cmd {
         /// Observation noise std in metres (default: the scenario's noise_m).
         #[arg(long)]
         noise_m: Option<f64>,
+        /// Fault injection (tests): joint 0 stops this far (rad) short of
+        /// every commanded posture, as a joint sagging under a load, so
+        /// the arm never settles on a target.
+        #[arg(long)]
+        fault_sag_rad: Option<f64>,
+        /// ...for this long (s) after the first command [default: for good].
+        #[arg(long, requires = "fault_sag_rad")]
+        fault_sag_s: Option<f64>,
     },
     /// Validate a scenario file and print what it resolves to.
     Check {
@@ -306,6 +314,8 @@ fn main() -> Result<()> {
             prefix,
             lockstep,
             noise_m,
+            fault_sag_rad,
+            fault_sag_s,
         } => {
             let shared = match &config {
                 Some(p) => DaemonConfig::load(p)?,
@@ -336,6 +346,16 @@ fn main() -> Result<()> {
                 lockstep,
                 noise_m,
                 seed: sc.seed,
+                sag: match fault_sag_rad {
+                    Some(r) if r.is_finite() && r > 0.0 => Some(babble_sim::serve::Sag {
+                        rad: r,
+                        for_s: fault_sag_s,
+                    }),
+                    Some(r) => {
+                        anyhow::bail!("--fault-sag-rad {r}: must be a finite number > 0 (rad)")
+                    }
+                    None => None,
+                },
                 notifier: babble_protocol::sd_notify::Notifier::from_env()
                     .context("$NOTIFY_SOCKET")?,
             };

@@ -30,9 +30,20 @@ pub struct ServeOptions {
     /// Observation noise std (m); `None` = the scenario's.
     pub noise_m: Option<f64>,
     pub seed: u64,
+    /// Fault injection: a sagging joint 0 (never settles on a target).
+    pub sag: Option<Sag>,
     /// systemd's notification socket (`Type=notify`): `READY=1` once the
     /// services are up, `STOPPING=1` on the way out.
     pub notifier: Option<babble_protocol::sd_notify::Notifier>,
+}
+
+/// Joint 0 stops `rad` short of each commanded posture (toward the middle
+/// of its range), for `for_s` seconds after the first command (None: for
+/// good). Real time only.
+#[derive(Debug, Clone, Copy)]
+pub struct Sag {
+    pub rad: f64,
+    pub for_s: Option<f64>,
 }
 
 pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()> {
@@ -78,6 +89,8 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
     // Commands received, by mode (sample, exploit, trajectory, other).
     let mut received = [0u64; 4];
     let mut last_published = Instant::now();
+    let mut first_command: Option<Instant> = None;
+    let mut sag_over = false;
     // A simulated e-stop: SIGUSR1 engages it, SIGUSR2 releases it. While
     // engaged the arm ignores commands and holds; states carry flags::ESTOP.
     let (estop_on, estop_off) = (
@@ -203,7 +216,27 @@ pub fn serve(sc: &Scenario, opt: &ServeOptions, stop: &AtomicBool) -> Result<()>
                     q.copy_from_slice(target.as_slice());
                 } else {
                     let dt = last.elapsed().as_secs_f64().min(0.1);
-                    for ((qi, t), v) in q.iter_mut().zip(target.as_slice()).zip(&sc.max_velocity) {
+                    let since = *first_command.get_or_insert_with(Instant::now);
+                    let mut to = target;
+                    let sagging = opt
+                        .sag
+                        .filter(|s| s.for_s.is_none_or(|t| since.elapsed().as_secs_f64() < t));
+                    if opt.sag.is_some() && sagging.is_none() && !sag_over {
+                        sag_over = true;
+                        tracing::info!("fault injection over: joint 0 no longer sags");
+                    }
+                    if let Some(s) = sagging {
+                        let [lo, hi] = sc.robot.limits()[0];
+                        let mut t = to.as_slice().to_vec();
+                        t[0] = if t[0] > 0.5 * (lo + hi) {
+                            t[0] - s.rad
+                        } else {
+                            t[0] + s.rad
+                        }
+                        .clamp(lo, hi);
+                        to = Joints::from_slice(&t);
+                    }
+                    for ((qi, t), v) in q.iter_mut().zip(to.as_slice()).zip(&sc.max_velocity) {
                         let step = v * dt;
                         *qi += (t - *qi).clamp(-step, step);
                     }

@@ -27,5 +27,6 @@ mod sim;
 mod slurm;
 mod stop;
 mod sweep;
+mod unsettled;
 mod urdf_arms;
 mod whole_workspace;
