@@ -119,6 +119,16 @@ impl Learner {
         }
     }
 
+    /// A posture (rad) observed at `x` (m) that was not a sample or check
+    /// the learner asked for (validation, test, demo try): the branching
+    /// learner keeps it among the postures it opens branches at and
+    /// anchors its answers on; the others need nothing.
+    pub fn observed(&mut self, q: &[f64], x: &[f64]) {
+        if let Learner::Branching(b) = self {
+            b.observed(q, x);
+        }
+    }
+
     pub fn end_epoch(&mut self, validation_errors: &[f64]) -> Result<(), LearnError> {
         match self {
             Learner::Single(gb) => Ok(gb.end_epoch(validation_errors)?),

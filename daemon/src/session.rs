@@ -459,10 +459,12 @@ impl Session {
             Phase::Validate(k) => {
                 let g = self.plan[k];
                 self.val_errors[g] = dist(x, &self.gb().goals()[g]);
+                self.learner.observed(&self.command, x);
                 self.validated(k + 1)
             }
             Phase::Test(i) => {
                 self.test_errors.push(dist(x, &self.test[i]));
+                self.learner.observed(&self.command, x);
                 if i + 1 < self.test.len() {
                     self.phase = Phase::Test(i + 1);
                     Ok(None)
@@ -474,6 +476,7 @@ impl Session {
                 self.phase = Phase::Babble;
                 let d = self.current_demo.take().expect("a demo try was under way");
                 let error_m = dist(x, &d.goal);
+                self.learner.observed(&self.command, x);
                 let verdict = self.gb_mut().judge_demo(&d.goal, error_m)?;
                 Ok(Some(Event::Demo {
                     id: d.id,

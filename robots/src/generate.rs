@@ -569,6 +569,12 @@ fn write_toml(
         s.push_str(
             "replay_passes = 5            # whole region: the samples are shared by the branches\n",
         );
+        // Exploration that shrinks as the branches reach the goal set:
+        // up to 10 σ while the RMS error is large, σ below r / 2
+        // (docs/results/whole-workspace.md: learning early).
+        s.push_str(
+            "sigma_max = 0.5              # rad, 10 sigma: noise x 2 RMS / r within [1, 10] (docs/scenarios.md)\n",
+        );
         let b = babble::discovery::branches::BranchParams::for_radius(0.1 * reach);
         s.push_str("\n[discovery]                  # branches the learner opens itself; the rule of BranchParams::for_radius(r)\n");
         let _ = writeln!(

@@ -70,6 +70,13 @@ pub struct LearningParams {
     /// key validated every goal).
     #[serde(default)]
     pub validation: Validation,
+    /// Branch discovery only: exploration that shrinks as the goal set is
+    /// learned. Every sample's noise is scaled by 2·RMS / r within
+    /// [1, σ_max / σ], where RMS is over the goals of every goal's best
+    /// error over the branches (m) and r the LLM radius
+    /// ([`crate::discovery::branches::BranchingGb`]). `None`: σ throughout
+    /// (the thesis). Radians.
+    pub sigma_max: Option<f64>,
 }
 
 impl Default for LearningParams {
@@ -93,6 +100,7 @@ impl Default for LearningParams {
             w_eff_max: None,
             extrinsic: ExtrinsicParams::default(),
             validation: Validation::Every,
+            sigma_max: None,
         }
     }
 }
@@ -135,6 +143,14 @@ impl LearningParams {
         if let Some(w) = self.w_eff_max {
             if !(w > 0.0 && w.is_finite()) {
                 p.push(format!("w_eff_max = {w}: must be a finite number > 0"));
+            }
+        }
+        if let Some(s) = self.sigma_max {
+            if !(s >= self.sigma && s.is_finite()) {
+                p.push(format!(
+                    "sigma_max = {s}: must be a finite number >= sigma ({})",
+                    self.sigma
+                ));
             }
         }
         if self.samples_per_epoch == 0 {

@@ -130,6 +130,7 @@ pub(super) struct LearningSection {
     pub(super) eta: Option<f64>,
     pub(super) sigma: Option<f64>,
     pub(super) sigma_by_range: Option<bool>,
+    pub(super) sigma_max: Option<f64>,
     pub(super) kappa: Option<f64>,
     pub(super) radius: Option<f64>,
     pub(super) lambda: Option<f64>,

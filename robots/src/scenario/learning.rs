@@ -43,6 +43,7 @@ pub(super) fn params(
         merge_distance_m
     );
     learning.step_length = l.step_length;
+    learning.sigma_max = l.sigma_max;
     learning.w_eff_max = l.w_eff_max;
     if let Some(t) = &l.trial_error {
         match babble::params::TrialError::parse(t) {

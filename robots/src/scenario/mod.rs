@@ -129,6 +129,9 @@ impl Scenario {
             .discovery
             .as_ref()
             .map(|d| learning::discovery(d, learning.radius, &mut p));
+        if discovery.is_none() && learning.sigma_max.is_some() {
+            p.push("learning.sigma_max: only with [discovery] (the exploration scale follows the error over the branches the learner opens)");
+        }
         if discovery.is_some() && !f.branches.is_empty() {
             p.push("[discovery] cannot be combined with [[branches]]: discovery opens its branches itself (an [oarbf] section is allowed: every branch found feeds it)");
         }
@@ -200,6 +203,19 @@ eta = 0.2
         assert!(Scenario::parse(GOOD, "t.toml").unwrap().discovery.is_none());
         let e = problems(&format!("{GOOD}[discovery]\nreach_m = -1.0\n"));
         assert!(e.contains("branches.reach_m = -1"), "{e}");
+        let e = problems(&format!("{GOOD}sigma_max = 0.5\n"));
+        assert!(
+            e.contains("learning.sigma_max: only with [discovery]"),
+            "{e}"
+        );
+        let e = problems(&format!("{GOOD}sigma_max = 0.01\n[discovery]\n"));
+        assert!(
+            e.contains("learning.sigma_max = 0.01: must be a finite number >= sigma"),
+            "{e}"
+        );
+        let sc =
+            Scenario::parse(&format!("{GOOD}sigma_max = 0.5\n[discovery]\n"), "t.toml").unwrap();
+        assert_eq!(sc.learning.sigma_max, Some(0.5));
         let e = problems(&format!("{GOOD}[discovery]\nbogus = 1\n"));
         assert!(e.contains("bogus"), "{e}");
         // Discovered branches may feed an OARBF; given ones are refused.

@@ -35,9 +35,15 @@ impl ExplorationNoise {
 
     /// Adds Aₜx* + cₜ to `q` (radians).
     pub fn apply(&self, x_target: &[f64], q: &mut [f64]) {
+        self.apply_scaled(x_target, q, 1.0);
+    }
+
+    /// Adds s·(Aₜx* + cₜ) to `q` (radians): the same noise, its std
+    /// scaled by `s`.
+    pub fn apply_scaled(&self, x_target: &[f64], q: &mut [f64], s: f64) {
         for j in 0..self.m {
             let row = &self.a[j * self.n..(j + 1) * self.n];
-            q[j] += self.c[j] + row.iter().zip(x_target).map(|(a, x)| a * x).sum::<f64>();
+            q[j] += s * (self.c[j] + row.iter().zip(x_target).map(|(a, x)| a * x).sum::<f64>());
         }
     }
 
@@ -78,6 +84,21 @@ mod tests {
         nz.apply(&[0.1, 0.2], &mut q);
         assert!((q[0] - (0.5 + 0.1 + 0.4)).abs() < 1e-15);
         assert!((q[1] - (1.0 - 0.5 + 0.3 + 0.8)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_scaled_noise_is_the_same_noise_times_the_scale() {
+        let mut rng = Rng::seed(3);
+        let nz = ExplorationNoise::new(2, vec![0.1, 0.2], 0.1, &mut rng);
+        let (mut q1, mut q3) = ([0.5, -0.5], [0.5, -0.5]);
+        nz.apply(&[0.3, 0.4], &mut q1);
+        nz.apply_scaled(&[0.3, 0.4], &mut q3, 3.0);
+        for j in 0..2 {
+            assert!(
+                ((q3[j] - 0.5 * [1.0, -1.0][j]) - 3.0 * (q1[j] - 0.5 * [1.0, -1.0][j])).abs()
+                    < 1e-15
+            );
+        }
     }
 
     #[test]

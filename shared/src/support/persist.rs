@@ -11,9 +11,12 @@ use thiserror::Error;
 
 pub const MAGIC: [u8; 8] = *b"BABBLE\0\x01";
 /// Version 2 added the exploration strategy to the learner's state;
-/// version 3 the anchors of the branching learner. Files of version 2 of
-/// the other kinds have the same layout and are read.
-pub const FORMAT_VERSION: u32 = 3;
+/// version 3 the anchors of the branching learner; version 4 the
+/// validation plan (every goal, or the stalest share), the epoch each goal
+/// was last measured, and the exploration scale (`sigma_max`). Files of
+/// earlier versions do not decode into this layout and are refused by
+/// name.
+pub const FORMAT_VERSION: u32 = 4;
 /// Magic, version and kind; the frame follows.
 const PREAMBLE: usize = 8 + 4 + 4;
 const HEADER: usize = PREAMBLE + LenWidth::U64.header();
@@ -46,12 +49,10 @@ pub enum PersistError {
     Foreign,
     #[error("file is truncated: {got} bytes, expected at least {expected}")]
     Truncated { got: usize, expected: usize },
-    #[error(
-        "format version {found} is not supported (this build reads versions 2 to {FORMAT_VERSION})"
-    )]
+    #[error("format version {found} is not supported (this build reads version {FORMAT_VERSION})")]
     Version { found: u32 },
-    #[error("this state file (format version {found}) holds a branching learner from before IK anchors and cannot be resumed: move it aside and start the learner afresh")]
-    BranchingBeforeAnchors { found: u32 },
+    #[error("this state file (format version {found}) was written by an earlier babble, whose learner has another layout (before validation plans and the exploration scale), and cannot be resumed: move it aside and start the learner afresh")]
+    Older { found: u32 },
     #[error("file holds state kind {found}, expected {expected}")]
     Kind { found: u32, expected: u32 },
     #[error("checksum mismatch: the file is corrupted")]
@@ -93,10 +94,10 @@ pub fn decode<T: DeserializeOwned>(kind: Kind, bytes: &[u8]) -> Result<T, Persis
     let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().unwrap());
     let version = u32_at(8);
     let found = u32_at(12);
-    if version == 2 && found == Kind::BranchingGb as u32 {
-        return Err(PersistError::BranchingBeforeAnchors { found: version });
+    if (2..FORMAT_VERSION).contains(&version) {
+        return Err(PersistError::Older { found: version });
     }
-    if version != FORMAT_VERSION && version != 2 {
+    if version != FORMAT_VERSION {
         return Err(PersistError::Version { found: version });
     }
     if found != kind as u32 {
@@ -223,18 +224,17 @@ mod tests {
             decode::<GoalBabbling>(Kind::GoalBabbling, &v2),
             Err(PersistError::Version { found: 99 })
         ));
-        // Version 2 of another kind has the same layout; a version 2
-        // branching learner predates the anchors and says so.
-        let mut old = bytes.clone();
-        old[8] = 2;
-        assert!(decode::<GoalBabbling>(Kind::GoalBabbling, &old).is_ok());
-        old[12] = Kind::BranchingGb as u8;
-        let e = decode::<GoalBabbling>(Kind::BranchingGb, &old).unwrap_err();
-        assert!(matches!(
-            e,
-            PersistError::BranchingBeforeAnchors { found: 2 }
-        ));
-        assert!(e.to_string().contains("start the learner afresh"), "{e}");
+        // Earlier versions have another layout and say so.
+        for v in 2..FORMAT_VERSION {
+            let mut old = bytes.clone();
+            old[8] = v as u8;
+            let e = decode::<GoalBabbling>(Kind::GoalBabbling, &old).unwrap_err();
+            assert!(
+                matches!(e, PersistError::Older { found } if found == v),
+                "{e:?}"
+            );
+            assert!(e.to_string().contains("start the learner afresh"), "{e}");
+        }
         let mut k = bytes.clone();
         k[12] = 9;
         assert!(matches!(

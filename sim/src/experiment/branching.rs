@@ -93,7 +93,9 @@ pub fn learn_branching(
             bg.branch(bg.active())
                 .estimate_into(g, &mut q, &mut scratch)
                 .expect("goals are validated");
-            val_obs[i] = dist(arm.execute(&q, MoveKind::Validation), g);
+            let obs = arm.execute(&q, MoveKind::Validation);
+            val_obs[i] = dist(obs, g);
+            bg.observed(&q, obs);
             if budget.spent(&arm.ledger) {
                 spent = true;
                 break 'epochs;

@@ -116,6 +116,9 @@ pub struct BranchingGb {
     /// to it, so files without a net keep their layout.
     #[serde(skip)]
     net: Option<Box<Oarbf>>,
+    /// The scale of every branch's exploratory noise
+    /// ([`LearningParams::sigma_max`]), set at each epoch end.
+    noise_scale: f64,
 }
 
 impl BranchingGb {
@@ -167,6 +170,7 @@ impl BranchingGb {
             last_growth: 0,
             events: Vec::new(),
             net: None,
+            noise_scale: 1.0,
             goals,
         };
         let refs: Vec<&[f64]> = s.goals.iter().map(|g| g.as_slice()).collect();
@@ -182,6 +186,7 @@ impl BranchingGb {
             .collect();
         s.push(gb, q_home, x_home, None);
         s.update_masks()?;
+        s.noise_scale = s.exploration_scale();
         Ok(s)
     }
 
@@ -236,9 +241,35 @@ impl BranchingGb {
         std::mem::take(&mut self.events)
     }
 
-    /// The active branch's next command (rad).
+    /// The active branch's next command (rad), its noise scaled by
+    /// [`noise_scale`](Self::noise_scale).
     pub fn next_command(&mut self) -> &[f64] {
-        self.branches[self.active].gb.next_command()
+        self.branches[self.active]
+            .gb
+            .next_command_scaled(self.noise_scale)
+    }
+
+    /// The scale of the exploratory noise (1 without `sigma_max`).
+    pub fn noise_scale(&self) -> f64 {
+        self.noise_scale
+    }
+
+    /// 2·RMS / r within [1, σ_max / σ]: RMS over the goals of each goal's
+    /// best error over the branches (m), r the LLM radius (m). While the
+    /// branches together reach little of the goal set, they explore with
+    /// up to σ_max, so that the arm's observed samples (and the postures
+    /// new branches open at) spread over the whole region early; once the
+    /// RMS is below r / 2 they explore with σ, as the thesis does.
+    fn exploration_scale(&self) -> f64 {
+        let Some(max) = self.params.sigma_max else {
+            return 1.0;
+        };
+        let g = self.goals.len();
+        let sum2: f64 = (0..g)
+            .map(|i| self.branches[self.owner[i]].err[i].powi(2))
+            .sum();
+        let rms = (sum2 / g.max(1) as f64).sqrt();
+        (2.0 * rms / self.params.radius).clamp(1.0, max / self.params.sigma)
     }
 
     /// Observation `x` (m) of the pending command; training samples also go
@@ -246,10 +277,10 @@ impl BranchingGb {
     pub fn observe(&mut self, x: &[f64]) -> Result<StepOutcome, DiscoveryError> {
         let b = &mut self.branches[self.active];
         let out = b.gb.observe(x)?;
-        if out.sample {
-            self.memory.insert(x, b.gb.command(), &self.limits);
-            self.anchors.insert(x, b.gb.command(), self.active as u16);
-        }
+        // A sample or the noise-free check after a trial: both are
+        // postures the arm was observed at.
+        self.memory.insert(x, b.gb.command(), &self.limits);
+        self.anchors.insert(x, b.gb.command(), self.active as u16);
         if let Some((g, _)) = out.goal_error {
             if let Some(t) = b.trials.get_mut(g) {
                 *t += 1;
@@ -257,6 +288,15 @@ impl BranchingGb {
         }
         self.feed_net()?;
         Ok(out)
+    }
+
+    /// A posture `q` (rad) the arm was observed at `x` (m) outside the
+    /// samples and checks the learner asked for (a validation of the
+    /// active branch, a test or demonstration try): into the posture
+    /// memory, and the active branch's anchors.
+    pub fn observed(&mut self, q: &[f64], x: &[f64]) {
+        self.memory.insert(x, q, &self.limits);
+        self.anchors.insert(x, q, self.active as u16);
     }
 
     /// The goals the active branch is validated on at the epoch end, in
@@ -317,6 +357,7 @@ impl BranchingGb {
             self.maybe_open()?;
         }
         self.update_masks()?;
+        self.noise_scale = self.exploration_scale();
         self.active = self.pick_next();
         Ok(())
     }

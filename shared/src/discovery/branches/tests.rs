@@ -504,3 +504,57 @@ fn every_brief_branch_event_fits_its_status_field() {
         }
     }
 }
+
+/// `sigma_max`: the noise scale is 2·RMS / r of every goal's best error,
+/// within [1, σ_max / σ]; 1 without it; it shrinks as the goals are
+/// reached.
+#[test]
+fn exploration_scale_follows_the_error_over_the_branches() {
+    let goals = whole_region_goals();
+    let x_home = fk(&HOME);
+    // Before the first validation every goal's error is its distance
+    // from x_home.
+    let rms = |bg: &BranchingGb| crate::support::stats::rmse(&bg.best_errors());
+    let start =
+        (goals.iter().map(|g| dist(g, &x_home).powi(2)).sum::<f64>() / goals.len() as f64).sqrt();
+    assert_eq!(learner(goals.clone()).noise_scale(), 1.0);
+    for max in [0.5, 0.1, 0.05] {
+        let mut p = params();
+        p.sigma_max = Some(max);
+        let bg = BranchingGb::new(
+            p,
+            BranchParams::for_radius(0.1),
+            LIM.to_vec(),
+            &HOME,
+            &x_home,
+            goals.clone(),
+            7,
+        )
+        .unwrap();
+        let r = rms(&bg);
+        assert!((r - start).abs() < 0.02, "{r} {start}");
+        let want = (2.0 * r / 0.1).clamp(1.0, max / 0.05);
+        assert!(
+            (bg.noise_scale() - want).abs() < 1e-12,
+            "{}",
+            bg.noise_scale()
+        );
+    }
+    let mut p = params();
+    p.sigma_max = Some(0.5);
+    let mut bg = BranchingGb::new(
+        p,
+        BranchParams::for_radius(0.1),
+        LIM.to_vec(),
+        &HOME,
+        &x_home,
+        goals,
+        7,
+    )
+    .unwrap();
+    let s0 = bg.noise_scale();
+    run_epochs(&mut bg, 30);
+    let want = (2.0 * rms(&bg) / 0.1).clamp(1.0, 10.0);
+    assert!((bg.noise_scale() - want).abs() < 1e-12);
+    assert!(bg.noise_scale() < s0, "{} !< {s0}", bg.noise_scale());
+}

@@ -343,6 +343,13 @@ impl GoalBabbling {
     /// Alg. 1 l. 5–9: the next exploratory command q⁺ₜ = Ĝ(x*ₜ) + Aₜx*ₜ + cₜ,
     /// clamped to the joint limits. Also returns the target x*ₜ.
     pub fn next_command(&mut self) -> &[f64] {
+        self.next_command_scaled(1.0)
+    }
+
+    /// [`next_command`](Self::next_command) with the exploratory noise
+    /// scaled by `s`: q⁺ₜ = Ĝ(x*ₜ) + s·(Aₜx*ₜ + cₜ) (the branching
+    /// learner's `sigma_max`).
+    pub fn next_command_scaled(&mut self, s: f64) -> &[f64] {
         if let Some(g) = self.evaluate_goal {
             self.llm
                 .predict_into(&self.goals[g], &mut self.command, &mut self.scratch)
@@ -387,7 +394,7 @@ impl GoalBabbling {
         self.llm
             .predict_into(&self.target, &mut self.command, &mut self.scratch)
             .expect("targets are finite and of the task dimension");
-        self.noise.apply(&self.target, &mut self.command);
+        self.noise.apply_scaled(&self.target, &mut self.command, s);
         self.noise.step(&mut self.rng);
         clamp_to_limits(&mut self.command, &self.limits);
         self.pending = true;
