@@ -208,13 +208,12 @@ impl Session {
         self.pace.clock.at()
     }
 
-    /// An unsettled try of the command under way: counted (kind and robot
-    /// time: the arm moved) and not learned from. Returns what is logged,
-    /// so that a replay counts it too ([`count_try`](Self::count_try)).
-    pub fn unsettled(&mut self) -> (MoveKind, Vec<f64>) {
-        let (kind, q) = (self.move_kind(), self.command.clone());
-        self.count_try(kind, &q);
-        (kind, q)
+    /// The command under way and its kind, for an unsettled try: log it
+    /// first, then count it with [`count_try`](Self::count_try) (kind and
+    /// robot time: the arm moved), as a replay of the log does. It is not
+    /// learned from.
+    pub fn unsettled(&self) -> (MoveKind, Vec<f64>) {
+        (self.move_kind(), self.command.clone())
     }
 
     /// Counts one movement of `kind` to `q` (rad) that taught nothing.

@@ -37,19 +37,26 @@ impl Daemon {
             .map(|(a, b)| (a - b).abs())
             .enumerate()
             .fold((0, 0.0), |m, (j, e)| if e > m.1 { (j, e) } else { m });
+        // Write-ahead: the log holds the try before the ledger counts it.
         let (kind, commanded) = self.sess.unsettled();
         self.store.log(&Record::Unsettled {
             kind: kind as u32,
-            q: commanded,
+            q: commanded.clone(),
         })?;
+        self.sess.count_try(kind, &commanded);
         self.unsettled_tries += 1;
         let tries = self.unsettled_tries;
+        let next = if tries >= SETTLE_TRIES {
+            "holding"
+        } else {
+            "trying again"
+        };
         tracing::warn!(
             tries,
             joint,
             error_rad = error,
             kind = kind.name(),
-            "the arm did not settle on its target (settle timeout); not learned from, trying again"
+            "the arm did not settle on its target (settle timeout); not learned from, {next}"
         );
         self.unsent = Some((target.to_vec(), mode));
         if tries >= SETTLE_TRIES {
