@@ -75,6 +75,9 @@ pub struct Daemon {
     home: Vec<f64>,
     query: babble::oarbf::QueryParams,
     model: SharedModel,
+    /// The snapshot replaced last, kept one period more, so that the query
+    /// thread (which may still hold it) never frees one.
+    retired: Option<Arc<Model>>,
     from_queries: Receiver<ToLoop>,
     verdicts: Sender<(u64, DemoVerdict)>,
     node: Node<ipc::Service>,
@@ -143,6 +146,7 @@ impl Daemon {
             home: w.home,
             query: w.query,
             model: w.model,
+            retired: None,
             from_queries: w.from_queries,
             verdicts: w.verdicts,
             node,
@@ -231,15 +235,15 @@ impl Daemon {
             self.publish_status(self.mode());
         }
         if self.last_snapshot.elapsed() >= SNAPSHOT_EVERY {
-            let prev = self.model.load();
-            self.model.store(Arc::new(Model::of(
+            let next = Arc::new(Model::of(
                 &self.sess.learner,
-                Some(&prev),
+                Some(&self.model.load()),
                 self.query,
                 &self.joint_limits,
                 &self.q_now,
                 &self.x_now,
-            )));
+            ));
+            self.retired = Some(self.model.swap(next));
             self.last_snapshot = Instant::now();
         }
         Ok(())

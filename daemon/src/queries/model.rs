@@ -16,9 +16,6 @@ pub struct BranchModel {
     pub q_home: Vec<f64>,
     pub x_home: Vec<f64>,
     pub llm: Llm,
-    /// (samples, epoch) of the branch's learner when copied: a branch whose
-    /// pair is unchanged is shared with the next snapshot, not copied.
-    pub version: [u64; 2],
 }
 
 /// What queries are answered from; replaced wholesale by the loop.
@@ -43,10 +40,21 @@ pub struct Model {
     pub x_now: Vec<f64>,
 }
 
+/// `prev`'s net when it is the same revision as `net`, else a copy.
+fn share_net(prev: Option<&Model>, net: &Oarbf) -> Arc<Oarbf> {
+    match prev.and_then(|p| p.net.as_ref()) {
+        Some(p) if p.revision() == net.revision() => p.clone(),
+        _ => Arc::new(net.clone()),
+    }
+}
+
 impl Model {
-    /// A snapshot of the learner. Branches that did not change since
-    /// `prev` (all but the active one and the one active in `prev`) are
-    /// shared with it, not copied.
+    /// A snapshot of the learner. What did not change since `prev` is
+    /// shared with it, not copied: each branch's map and the net when
+    /// their revision is unchanged
+    /// ([`babble::support::revision`]), the chooser when its goals and
+    /// errors are, the anchors within an epoch. While the arm moves
+    /// nothing changes, and a snapshot copies nothing but the posture.
     pub fn of(
         learner: &Learner,
         prev: Option<&Model>,
@@ -55,22 +63,30 @@ impl Model {
         q_now: &[f64],
         x_now: &[f64],
     ) -> Model {
-        let fresh = |q: &[f64], x: &[f64], llm: &Llm| {
-            Arc::new(BranchModel {
+        // Branch k of `prev` when its map is the same revision, else a copy.
+        let share = |k: usize, q: &[f64], x: &[f64], llm: &Llm| match prev
+            .and_then(|p| p.branches.get(k))
+        {
+            Some(m) if m.llm.revision() == llm.revision() && m.q_home == q && m.x_home == x => {
+                m.clone()
+            }
+            _ => Arc::new(BranchModel {
                 q_home: q.to_vec(),
                 x_home: x.to_vec(),
                 llm: llm.clone(),
-                version: [0, 0],
-            })
+            }),
         };
         let mut chooser = None;
         let mut anchors = None;
         let (branches, active, net) = match learner {
-            Learner::Single(gb) => (vec![fresh(&[], &[], gb.llm())], 0, None),
+            Learner::Single(gb) => (vec![share(0, &[], &[], gb.llm())], 0, None),
             // A branch is copied when it learned since `prev` (several may
             // have explored between two snapshots, or returned to a snapshot).
             Learner::Branching(b) => {
-                chooser = Some(Arc::new(b.chooser()));
+                chooser = match prev.and_then(|p| p.chooser.as_ref()) {
+                    Some(c) if b.chooser_unchanged(c) => Some(c.clone()),
+                    _ => Some(Arc::new(b.chooser())),
+                };
                 anchors = match prev.and_then(|p| p.anchors.as_ref()) {
                     Some((e, a, c)) if *e == b.epoch() => Some((*e, a.clone(), c.clone())),
                     _ => Some((
@@ -81,38 +97,21 @@ impl Model {
                 };
                 let branches = (0..b.branch_count())
                     .map(|k| {
-                        let gb = b.branch(k);
-                        let version = [gb.samples(), gb.epoch()];
-                        match prev.and_then(|p| p.branches.get(k)) {
-                            Some(m) if m.version == version && m.llm.len() == gb.llm().len() => {
-                                m.clone()
-                            }
-                            _ => {
-                                let (q, x) = b.home(k);
-                                Arc::new(BranchModel {
-                                    q_home: q.to_vec(),
-                                    x_home: x.to_vec(),
-                                    llm: gb.llm().clone(),
-                                    version,
-                                })
-                            }
-                        }
+                        let (q, x) = b.home(k);
+                        share(k, q, x, b.branch(k).llm())
                     })
                     .collect();
-                (branches, b.active(), b.net().map(|n| Arc::new(n.clone())))
+                let net = b.net().map(|n| share_net(prev, n));
+                (branches, b.active(), net)
             }
             Learner::Assoc(a) => {
-                let keep = prev.filter(|p| p.branches.len() == a.branches().len());
                 let branches = a
                     .branches()
                     .iter()
                     .enumerate()
-                    .map(|(k, b)| match keep {
-                        Some(p) if k != a.active() && k != p.active => p.branches[k].clone(),
-                        _ => fresh(&b.q_home, &b.x_home, b.gb.llm()),
-                    })
+                    .map(|(k, b)| share(k, &b.q_home, &b.x_home, b.gb.llm()))
                     .collect();
-                (branches, a.active(), Some(Arc::new(a.net().clone())))
+                (branches, a.active(), Some(share_net(prev, a.net())))
             }
         };
         Model {
@@ -180,3 +179,86 @@ impl Scratches {
 }
 
 pub type SharedModel = Arc<ArcSwap<Model>>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::startup::new_learner;
+    use babble_robots::scenario::Scenario;
+
+    fn scenario(path: &str, extra: &str) -> Scenario {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let text = std::fs::read_to_string(root.join(path)).unwrap() + extra;
+        Scenario::parse(&text, &root.join(path).to_string_lossy()).unwrap()
+    }
+
+    fn learn(l: &mut Learner, sc: &Scenario, samples: usize) {
+        for _ in 0..samples {
+            let q = l.next_command().to_vec();
+            l.observe(&sc.robot.fk_vec(&q)).unwrap();
+        }
+    }
+
+    fn snapshot(l: &Learner, sc: &Scenario, prev: Option<&Model>) -> Model {
+        let limits = sc.robot.limits().to_vec();
+        Model::of(
+            l,
+            prev,
+            QueryParams::default(),
+            &limits,
+            &sc.home,
+            &sc.x_home,
+        )
+    }
+
+    /// Two snapshots with no sample between them share every map, the net,
+    /// the chooser and the anchors; after one sample the net and the
+    /// exploring branch are new copies equal to the learner's, and the
+    /// other branches are still shared.
+    #[test]
+    fn a_snapshot_copies_only_what_changed() {
+        let net = "\n[oarbf]\nbeta_x = 20.0\ne_th = 0.001\nmax_iterations = 200\n";
+        for (path, extra) in [
+            ("tests/scenarios/planar10-branches.toml", ""),
+            ("sim/scenarios/planar10-60deg-whole.toml", net),
+        ] {
+            let sc = scenario(path, extra);
+            let mut l = new_learner(&sc, &sc.x_home).unwrap();
+            learn(&mut l, &sc, 300);
+            let a = snapshot(&l, &sc, None);
+            let b = snapshot(&l, &sc, Some(&a));
+            assert_eq!(a.branches.len(), b.branches.len());
+            for (x, y) in a.branches.iter().zip(&b.branches) {
+                assert!(Arc::ptr_eq(x, y), "{path}: an unchanged branch was copied");
+            }
+            assert!(Arc::ptr_eq(
+                a.net.as_ref().unwrap(),
+                b.net.as_ref().unwrap()
+            ));
+            if let Some(c) = &a.chooser {
+                assert!(Arc::ptr_eq(c, b.chooser.as_ref().unwrap()));
+                assert!(Arc::ptr_eq(
+                    &a.anchors.as_ref().unwrap().1,
+                    &b.anchors.as_ref().unwrap().1
+                ));
+            }
+            let active = l.branch();
+            learn(&mut l, &sc, 1);
+            let c = snapshot(&l, &sc, Some(&b));
+            let cn = c.net.as_ref().unwrap();
+            assert!(
+                !Arc::ptr_eq(b.net.as_ref().unwrap(), cn),
+                "{path}: a trained net was shared"
+            );
+            assert!(**cn == *l.net().unwrap() && cn.revision() == l.net().unwrap().revision());
+            for (k, (x, y)) in b.branches.iter().zip(&c.branches).enumerate() {
+                assert_eq!(
+                    Arc::ptr_eq(x, y),
+                    k != active,
+                    "{path}: branch {k} (exploring: {active})"
+                );
+            }
+            assert_eq!(c.branches[active].llm, *l.gb().llm());
+        }
+    }
+}

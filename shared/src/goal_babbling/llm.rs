@@ -20,6 +20,7 @@
 //! prototype density, not on the prototype count.
 
 use crate::goal_babbling::grid::{Grid, MAX_DIM};
+use crate::support::revision::Revision;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -87,6 +88,9 @@ pub struct Llm {
     d: LlmData,
     grid: Option<Grid>,
     scratch: Scratch,
+    /// New at every training step: a copy with the same revision is the
+    /// same map ([`Llm::revision`]).
+    revision: Revision,
 }
 
 impl From<Llm> for LlmData {
@@ -116,6 +120,7 @@ impl TryFrom<LlmData> for Llm {
         let mut l = Llm {
             grid: None,
             scratch: Scratch::default(),
+            revision: Revision::fresh(),
             d,
         };
         l.rebuild_index();
@@ -171,6 +176,7 @@ impl Llm {
             },
             grid: None,
             scratch: Scratch::default(),
+            revision: Revision::fresh(),
         };
         l.rebuild_index();
         Ok(l)
@@ -463,6 +469,12 @@ impl Llm {
     /// θ ← θ − η ∂Eₜ/∂θ on Eₜ = ½ w ‖q⁺ − Ĝ(x⁺)‖² (the ½ is the usual LLM
     /// convention, it only rescales η): o⁽ⁱ⁾ += η w bᵢ e, W⁽ⁱ⁾ += η w bᵢ e χᵢᵀ.
     /// A sample with w ≤ 0 carries no information and changes nothing.
+    /// Which state of the map this is: equal revisions, equal maps (a
+    /// clone keeps it, every training step changes it).
+    pub fn revision(&self) -> Revision {
+        self.revision
+    }
+
     pub fn train(&mut self, x: &[f64], q: &[f64], w: f64) -> Result<TrainOutcome, LlmError> {
         self.check_x(x)?;
         if q.len() != self.d.m {
@@ -485,6 +497,7 @@ impl Llm {
                 updated: false,
             });
         }
+        self.revision.bump();
         let mut s = std::mem::take(&mut self.scratch);
         let (n, m) = (self.d.n, self.d.m);
         let mut g = [0.0f64; 32];

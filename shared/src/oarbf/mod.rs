@@ -30,6 +30,7 @@ pub use params::{QueryOutcome, QueryParams};
 pub use query::{Query, FK_SEARCH_EVALS};
 pub use simd::{isa_name, set_portable_only};
 
+use crate::support::revision::Revision;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -58,7 +59,9 @@ pub fn eq_5_2_beta_q(n: usize, m: usize, beta_x: f64) -> f64 {
     n as f64 / m as f64 * beta_x
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// The net. `==` compares what it learned (dimensions, spreads, bounds,
+/// units), not its scratch buffers or its revision.
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Oarbf {
     pub(super) n: usize,
     pub(super) m: usize,
@@ -81,6 +84,18 @@ pub struct Oarbf {
     pub(super) z: Vec<f64>,
     #[serde(skip)]
     pub(super) zhat: Vec<f64>,
+    /// New at every change of the units or weights: a query thread's copy
+    /// with the same revision is the same net (`Oarbf::revision`).
+    #[serde(skip)]
+    pub(super) revision: Revision,
+}
+
+impl PartialEq for Oarbf {
+    fn eq(&self, o: &Self) -> bool {
+        (self.n, self.m, self.beta_x, self.beta_q, self.eta)
+            == (o.n, o.m, o.beta_x, o.beta_q, o.eta)
+            && (&self.lo, &self.hi, &self.centres, &self.out) == (&o.lo, &o.hi, &o.centres, &o.out)
+    }
 }
 
 impl Oarbf {
@@ -134,6 +149,7 @@ impl Oarbf {
             h: Vec::new(),
             z: vec![0.0; n + m],
             zhat: vec![0.0; n + m],
+            revision: Revision::fresh(),
         };
         net.check(x_home, q_home)?;
         let mut z = vec![0.0; n + m];
@@ -143,10 +159,17 @@ impl Oarbf {
     }
 
     pub(super) fn push_unit(&mut self, centre: &[f64], col: &[f64]) {
+        self.revision.bump();
         for (k, (c, w)) in centre.iter().zip(col).enumerate() {
             self.centres[k].push(*c);
             self.out[k].push(*w);
         }
+    }
+
+    /// Which state of the net this is: equal revisions, equal nets (a
+    /// clone keeps it; training, a new unit, new units or βq change it).
+    pub fn revision(&self) -> Revision {
+        self.revision
     }
 
     pub fn units(&self) -> usize {
@@ -178,6 +201,7 @@ impl Oarbf {
             )));
         }
         self.beta_q = beta_q;
+        self.revision.bump();
         Ok(())
     }
 
@@ -277,6 +301,7 @@ impl Oarbf {
             self.centres[k].push(z[k]);
             self.out[k].push(w);
         }
+        self.revision.bump();
         self.z = z;
         Ok(())
     }

@@ -36,6 +36,7 @@ impl Oarbf {
             }
         }
         (self.z, self.zhat, self.h) = (z, zhat, h);
+        self.revision.bump();
         Ok(())
     }
 }

@@ -123,6 +123,23 @@ impl BranchingGb {
         }
     }
 
+    /// Whether `c` (from [`chooser`](Self::chooser)) still chooses as this
+    /// learner does: the same goals and the same errors, bit for bit.
+    /// Allocates nothing, so that a snapshot shares an unchanged chooser
+    /// instead of copying it.
+    pub fn chooser_unchanged(&self, c: &BranchChooser) -> bool {
+        let same = |a: &[f64], b: &[f64]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(u, v)| u.to_bits() == v.to_bits())
+        };
+        c.goals.len() == self.goals.len()
+            && c.err.len() == self.branches.len()
+            && c.goals.iter().zip(&self.goals).all(|(a, b)| same(a, b))
+            && c.err
+                .iter()
+                .zip(&self.branches)
+                .all(|(e, b)| same(e, &b.err))
+    }
+
     /// The IK answer for `x` (rad, clamped): branch b from
     /// [`branch_for`](Self::branch_for), anchored on the sample of b
     /// observed nearest to x ([`anchored_into`](Self::anchored_into)).
