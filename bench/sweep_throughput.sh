@@ -2,8 +2,8 @@
 # Offline throughput per runner thread on a whole-workspace scenario, this
 # checkout against another revision, side by side in one run: 1 thread,
 # 1 run x 300 epochs (interest), 3 alternating repeats, median samples/s;
-# this checkout also with the curves measured every 10 epochs and only at
-# the end (--curve-every). Checks that every variant ends with the same
+# both also with the curves measured every 10 epochs and only at the end
+# (--curve-every; a REV from before 097c6cb has no such flag). Checks that every variant ends with the same
 # final test and validation RMSE (the work the learner does is the same).
 #
 #   bench/sweep_throughput.sh REV [SCENARIO]   # e.g. bench/sweep_throughput.sh 079d649
@@ -18,14 +18,14 @@ wt=target/before-after-$rev
 cargo build -q --release -p babble-sim
 out=$(mktemp -d)
 declare -A rate
-variants="before after after-curve-every-10 after-curve-at-end"
+variants="before after after-curve-every-10 after-curve-at-end before-curve-every-10 before-curve-at-end"
 for i in 1 2 3; do
   for who in $variants; do
     bin=target/release/babble-sim extra=()
+    case $who in before*) bin=$wt/target/release/babble-sim ;; esac
     case $who in
-      before) bin=$wt/target/release/babble-sim ;;
-      after-curve-every-10) extra=(--curve-every 10) ;;
-      after-curve-at-end) extra=(--curve-every $epochs) ;;
+      *-curve-every-10) extra=(--curve-every 10) ;;
+      *-curve-at-end) extra=(--curve-every $epochs) ;;
     esac
     $bin experiment --scenario "$sc" --signals interest --runs 1 --threads 1 --epochs $epochs \
       "${extra[@]}" --quiet --json "$out/$who.$i.json" > /dev/null 2>&1

@@ -27,6 +27,7 @@
 //! nothing; building its index ([`ForwardCheck::new`]) does.
 
 use crate::discovery::anchors::Anchors;
+use crate::discovery::knn::KdTree;
 use crate::support::stats::distance as dist;
 
 /// Most joints and task dimensions the check handles (larger arms are
@@ -57,18 +58,20 @@ pub enum Checked {
     },
 }
 
-/// The anchors sorted along one joint and along one task coordinate (the
-/// ones that spread most), so that a nearest-neighbour search scans
-/// outward from the query and stops once that coordinate alone is farther
-/// than the k-th neighbour found. Built for one state of the anchors:
-/// build it again after inserting (a search on a stale index still
-/// answers, from records it may no longer rank exactly).
+/// The anchors' joint vectors in a k-d tree ([`KdTree`]), and the anchors
+/// sorted along the task coordinate that spreads most, so that the search
+/// for the anchor nearest to a target scans outward from it and stops once
+/// that coordinate alone is farther than the nearest found (with a packed
+/// copy of the positions, read in order). Built for one state of the
+/// anchors: build it again after inserting (a search on a stale index still
+/// answers, ranking the records as they were indexed).
 #[derive(Debug, Clone, Default)]
 pub struct ForwardCheck {
-    by_q: Vec<(f64, u32)>,
-    jq: usize,
+    by_q: KdTree,
     by_x: Vec<(f64, u32)>,
     jx: usize,
+    /// The positions x (m) in `by_x`'s order, `n` each.
+    x_packed: Vec<f64>,
 }
 
 /// The coordinate j < `dim` whose values `of(record, j)` spread most.
@@ -92,9 +95,9 @@ fn sorted(anchors: &Anchors, key: impl Fn(usize) -> f64) -> Vec<(f64, u32)> {
     v
 }
 
-/// Visits the entries of `index` outward from `v` while `f(i)` returns
-/// the current squared pruning bound and the key's squared gap is below
-/// it.
+/// Visits the entries of `index` outward from `v` while `f(position in
+/// index)` returns the current squared pruning bound and the key's squared
+/// gap is below it.
 fn outward(index: &[(f64, u32)], v: f64, mut f: impl FnMut(usize) -> f64) {
     let p = index.partition_point(|e| e.0 < v);
     let (mut lo, mut hi) = (p, p);
@@ -112,14 +115,14 @@ fn outward(index: &[(f64, u32)], v: f64, mut f: impl FnMut(usize) -> f64) {
         if gap >= bound {
             return;
         }
-        let i = if take_low {
+        let pos = if take_low {
             lo -= 1;
-            index[lo].1
+            lo
         } else {
             hi += 1;
-            index[hi - 1].1
+            hi - 1
         };
-        bound = f(i as usize);
+        bound = f(pos);
     }
 }
 
@@ -131,13 +134,19 @@ impl ForwardCheck {
         }
         let (x0, q0, _) = anchors.record(0);
         let (n, m) = (x0.len(), q0.len());
-        let jq = widest(anchors, m, |i, j| anchors.record(i).1[j]);
         let jx = widest(anchors, n, |i, j| anchors.record(i).0[j]);
+        let by_q = KdTree::new(m, anchors.len(), |i| anchors.record(i).1);
+        let by_x = sorted(anchors, |i| anchors.record(i).0[jx]);
+        let x_packed = by_x
+            .iter()
+            .flat_map(|&(_, i)| anchors.record(i as usize).0)
+            .copied()
+            .collect();
         ForwardCheck {
-            by_q: sorted(anchors, |i| anchors.record(i).1[jq]),
-            jq,
-            by_x: sorted(anchors, |i| anchors.record(i).0[jx]),
+            by_q,
+            by_x,
             jx,
+            x_packed,
         }
     }
 
@@ -159,24 +168,7 @@ impl ForwardCheck {
         // The k nearest in joint space (squared distances), sorted.
         let mut near = [(f64::INFINITY, 0usize); MAX_K];
         let near = &mut near[..k];
-        outward(&self.by_q, q[self.jq], |i| {
-            let qs = anchors.record(i).1;
-            let bound = near[k - 1].0;
-            let mut d = 0.0;
-            for (a, b) in qs.iter().zip(q) {
-                d += (a - b) * (a - b);
-                if d >= bound {
-                    return bound;
-                }
-            }
-            let mut j = k - 1;
-            while j > 0 && near[j - 1].0 > d {
-                near[j] = near[j - 1];
-                j -= 1;
-            }
-            near[j] = (d, i);
-            near[k - 1].0
-        });
+        self.by_q.nearest(q, near);
         if !near[k - 1].0.is_finite() {
             return None;
         }
@@ -198,11 +190,11 @@ impl ForwardCheck {
         };
         let predicted = dist(&xh[..n], x);
         let mut nearest = (f64::INFINITY, 0usize);
-        outward(&self.by_x, x[self.jx], |i| {
-            let xs = anchors.record(i).0;
+        outward(&self.by_x, x[self.jx], |pos| {
+            let xs = &self.x_packed[pos * n..(pos + 1) * n];
             let d2: f64 = xs.iter().zip(x).map(|(a, b)| (a - b) * (a - b)).sum();
             if d2 < nearest.0 {
-                nearest = (d2, i);
+                nearest = (d2, self.by_x[pos].1 as usize);
             }
             nearest.0
         });

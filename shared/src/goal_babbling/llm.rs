@@ -259,7 +259,20 @@ impl Llm {
     /// Fills `s` with the prototypes that matter at x: indices, χᵢ, and
     /// normalised responsibilities bᵢ (Eq. 2). `full` forces the full sum.
     fn gather(&self, x: &[f64], s: &mut Scratch, full: bool) {
-        let n = self.d.n;
+        match self.d.n {
+            2 => self.gather_n::<2>(x, s, full),
+            3 => self.gather_n::<3>(x, s, full),
+            _ => self.gather_n::<0>(x, s, full),
+        }
+    }
+
+    /// [`gather`](Self::gather) for task dimension `N` known when compiled
+    /// (0: `self.d.n`, read at run time). The same operations in the same
+    /// order for every `N`, so the same bits; a known `N` lets the loops
+    /// over the coordinates unroll.
+    #[inline(always)]
+    fn gather_n<const N: usize>(&self, x: &[f64], s: &mut Scratch, full: bool) {
+        let n = if N == 0 { self.d.n } else { N };
         let inv_r = 1.0 / self.d.radius;
         s.cand.clear();
         let mut use_grid = false;
@@ -365,7 +378,18 @@ impl Llm {
     /// Local model values vᵢ = W⁽ⁱ⁾χᵢ + o⁽ⁱ⁾ for the gathered prototypes, and
     /// Ĝ(x) = Σ bᵢ vᵢ into `out` (Eq. 2).
     fn blend(&self, s: &mut Scratch, out: &mut [f64]) {
-        let (n, m) = (self.d.n, self.d.m);
+        match self.d.n {
+            2 => self.blend_n::<2>(s, out),
+            3 => self.blend_n::<3>(s, out),
+            _ => self.blend_n::<0>(s, out),
+        }
+    }
+
+    /// [`blend`](Self::blend) for task dimension `N` (as
+    /// [`gather_n`](Self::gather_n)).
+    #[inline(always)]
+    fn blend_n<const N: usize>(&self, s: &mut Scratch, out: &mut [f64]) {
+        let (n, m) = (if N == 0 { self.d.n } else { N }, self.d.m);
         out.fill(0.0);
         s.v.clear();
         for (j, &i) in s.idx.iter().enumerate() {
@@ -532,26 +556,40 @@ impl Llm {
         }
         self.blend(&mut s, g);
         let eta_w = self.d.eta * w;
-        for (jj, &i) in s.idx.iter().enumerate() {
-            let i = i as usize;
-            let k = eta_w * s.b[jj];
-            if k < 1e-300 {
-                continue;
-            }
-            for a in 0..m {
-                let e = k * (q[a] - g[a]);
-                self.d.offsets[i * m + a] += e;
-                let row = &mut self.d.slopes[(i * m + a) * n..(i * m + a + 1) * n];
-                for kk in 0..n {
-                    row[kk] += e * s.chi[jj * n + kk];
-                }
-            }
+        match n {
+            2 => self.step_n::<2>(&s, q, g, eta_w),
+            3 => self.step_n::<3>(&s, q, g, eta_w),
+            _ => self.step_n::<0>(&s, q, g, eta_w),
         }
         self.scratch = s;
         Ok(TrainOutcome {
             inserted,
             updated: true,
         })
+    }
+
+    /// Eq. 5's gradient step on the gathered prototypes of `s`, toward q⁺
+    /// (rad) from Ĝ(x⁺) = `g`, rate η·w = `eta_w`; task dimension `N` as
+    /// in [`gather_n`](Self::gather_n).
+    #[inline(always)]
+    fn step_n<const N: usize>(&mut self, s: &Scratch, q: &[f64], g: &[f64], eta_w: f64) {
+        let (n, m) = (if N == 0 { self.d.n } else { N }, self.d.m);
+        for (jj, &i) in s.idx.iter().enumerate() {
+            let i = i as usize;
+            let k = eta_w * s.b[jj];
+            if k < 1e-300 {
+                continue;
+            }
+            let chi = &s.chi[jj * n..(jj + 1) * n];
+            for a in 0..m {
+                let e = k * (q[a] - g[a]);
+                self.d.offsets[i * m + a] += e;
+                let row = &mut self.d.slopes[(i * m + a) * n..(i * m + a + 1) * n];
+                for kk in 0..n {
+                    row[kk] += e * chi[kk];
+                }
+            }
+        }
     }
 
     fn connect(&mut self, a: u32, b: u32) {
