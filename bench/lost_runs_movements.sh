@@ -11,6 +11,7 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 printf '%-24s %5s %12s %12s %8s\n' layout runs "median [mm]" "worst [mm]" worst/med | tee "$out"
 for f in sim/scenarios/*-whole.toml bench/layouts/*.toml; do
+  grep -q '^\[discovery\]' "$f" || continue # bench/lost_runs_plain.sh has the others
   s=$(basename "$f" .toml)
   ./target/release/babble-sim experiment --scenario "$f" --signals interest --runs 20 --budget-movements 50000 \
     --quiet --json "$tmp/$s.json" > /dev/null 2>&1

@@ -101,7 +101,7 @@ pub fn new_learner(sc: &Scenario, x_home: &[f64]) -> Result<Learner> {
         );
         return Ok(Learner::Assoc(a));
     }
-    let (gb, added) = GoalBabbling::new(
+    let (mut gb, added) = GoalBabbling::new(
         sc.learning.clone(),
         sc.robot.limits().to_vec(),
         &sc.home,
@@ -109,6 +109,8 @@ pub fn new_learner(sc: &Scenario, x_home: &[f64]) -> Result<Learner> {
         sc.train.clone(),
         seed,
     )?;
+    // A lost-run guard on the lean protocol (babble::goal_babbling::learner::guard).
+    gb.guard_if_lean();
     if added {
         tracing::info!("x_home {x_home:?} added as a training goal");
     }

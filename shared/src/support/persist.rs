@@ -13,10 +13,11 @@ pub const MAGIC: [u8; 8] = *b"BABBLE\0\x01";
 /// Version 2 added the exploration strategy to the learner's state;
 /// version 3 the anchors of the branching learner; version 4 the
 /// validation plan (every goal, or the stalest share), the epoch each goal
-/// was last measured, and the exploration scale (`sigma_max`). Files of
+/// was last measured, and the exploration scale (`sigma_max`); version 5
+/// the plain learner's guard against a lost run (its snapshot). Files of
 /// earlier versions do not decode into this layout and are refused by
 /// name.
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 /// Magic, version and kind; the frame follows.
 const PREAMBLE: usize = 8 + 4 + 4;
 const HEADER: usize = PREAMBLE + LenWidth::U64.header();
@@ -51,7 +52,7 @@ pub enum PersistError {
     Truncated { got: usize, expected: usize },
     #[error("format version {found} is not supported (this build reads version {FORMAT_VERSION})")]
     Version { found: u32 },
-    #[error("this state file (format version {found}) was written by an earlier babble, whose learner has another layout (before validation plans and the exploration scale), and cannot be resumed: move it aside and start the learner afresh")]
+    #[error("this state file (format version {found}) was written by an earlier babble, whose learner has another layout, and cannot be resumed: move it aside and start the learner afresh")]
     Older { found: u32 },
     #[error("file holds state kind {found}, expected {expected}")]
     Kind { found: u32, expected: u32 },
@@ -157,6 +158,8 @@ mod tests {
             3,
         )
         .unwrap();
+        // With a lost-run guard, which the rising errors below set off.
+        gb.guard(0.001, 3.0);
         for i in 0..240 {
             let q = gb.next_command().to_vec();
             if gb.observe(&fk(&q)).unwrap().epoch_done {
@@ -164,6 +167,10 @@ mod tests {
                 gb.end_epoch(&errs).unwrap();
             }
         }
+        assert!(
+            gb.guard_counts().0 > 0,
+            "the guard returned to its snapshot"
+        );
         // Leave a pending command and a partly filled replay buffer.
         gb.next_command();
         gb

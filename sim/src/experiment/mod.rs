@@ -51,7 +51,8 @@ pub struct RunResult {
     /// Final true error per training goal (metres).
     pub goal_errors: Vec<f64>,
     /// Branch discovery (`[discovery]`): branches opened in the end (1
-    /// without discovery), and what it did.
+    /// without discovery), and what it did (without discovery: what the
+    /// lost-run guard did, `GoalBabbling::guard`).
     pub branches: usize,
     pub damped: usize,
     pub rollbacks: usize,
@@ -145,6 +146,7 @@ pub fn learn_one(
         seed,
     )
     .expect("scenario was validated");
+    gb.guard_if_lean();
     let mut arm = Arm::new(sc, seed);
     let mut curves = Curves::default();
     let mut selections = vec![0u64; gb.goals().len()];
@@ -224,8 +226,8 @@ pub fn learn_one(
         selections,
         goal_errors,
         branches: 1,
-        damped: 0,
-        rollbacks: 0,
+        damped: gb.guard_counts().1 as usize,
+        rollbacks: gb.guard_counts().0 as usize,
         unreached: Vec::new(),
         net_units: 0,
     };

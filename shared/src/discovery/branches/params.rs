@@ -32,10 +32,10 @@ impl BranchParams {
     /// returns to its snapshot when its error triples.
     pub fn for_radius(radius_m: f64) -> Self {
         BranchParams {
-            reach_m: 0.1 * radius_m,
+            reach_m: crate::goal_babbling::learner::REACH_SHARE_OF_RADIUS * radius_m,
             max_branches: 16,
             patience_epochs: 10,
-            blowup_factor: 3.0,
+            blowup_factor: crate::goal_babbling::learner::BLOWUP_FACTOR,
             memory_cell_m: 0.5 * radius_m,
             memory_cells: 20_000,
         }

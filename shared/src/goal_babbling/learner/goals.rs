@@ -22,6 +22,7 @@ impl GoalBabbling {
             m.push(true);
         }
         self.errors.add_goal();
+        self.guard_goals_changed(None);
         self.measured.resize(self.goals.len(), super::NEVER);
         self.strategy.add_goal(true, false, f64::NAN);
         Ok(self.goals.len() - 1)
@@ -95,6 +96,7 @@ impl GoalBabbling {
             m.remove(i);
         }
         self.errors.remove_goal(i);
+        self.guard_goals_changed(Some(i));
         if i < self.measured.len() {
             self.measured.remove(i);
         }

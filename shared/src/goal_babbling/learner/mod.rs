@@ -20,6 +20,8 @@
 
 mod demos;
 mod goals;
+mod guard;
+pub use guard::{BLOWUP_FACTOR, REACH_SHARE_OF_RADIUS};
 #[cfg(test)]
 mod tests;
 
@@ -138,6 +140,9 @@ pub struct GoalBabbling {
     /// The latest epoch end's error per goal, measured or carried over (m).
     #[serde(skip)]
     epoch_errors: Vec<f64>,
+    /// The safeguard against a lost run ([`GoalBabbling::guard`]); None:
+    /// off.
+    guard: Option<Box<guard::Guard>>,
 }
 
 impl PartialEq for GoalBabbling {
@@ -160,6 +165,7 @@ impl PartialEq for GoalBabbling {
             && self.evaluate_goal == o.evaluate_goal
             && self.pending_evaluation == o.pending_evaluation
             && self.goal_mask == o.goal_mask
+            && self.guard == o.guard
     }
 }
 
@@ -261,6 +267,7 @@ impl GoalBabbling {
                 episode_best: None,
                 measured: vec![NEVER; goals.len()],
                 epoch_errors: Vec::new(),
+                guard: None,
                 goals,
                 params,
             },
@@ -381,6 +388,7 @@ impl GoalBabbling {
             self.path_from = from;
             self.path_goal = next;
             self.path_step = 0;
+            self.guard_trial(next);
         }
         self.path_step += 1;
         path::target(
@@ -581,6 +589,9 @@ impl GoalBabbling {
         if *self.strategy.mode() == crate::demos::strategy::Mode::Intrinsic {
             self.episode_best = None;
         }
+        let errors = std::mem::take(&mut self.epoch_errors);
+        self.guard_epoch_end(&errors);
+        self.epoch_errors = errors;
         Ok(())
     }
 }
