@@ -293,7 +293,6 @@ impl Llm {
                 let mut d2 = 0.0;
                 for k in 0..n {
                     let chi = (x[k] - p[k]) * inv_r;
-                    s.chi.push(chi);
                     d2 += chi * chi;
                 }
                 s.idx.push(i);
@@ -329,15 +328,20 @@ impl Llm {
                 if s.b[j] - d2min <= CUTOFF_T {
                     s.idx[keep] = s.idx[j];
                     s.b[keep] = s.b[j];
-                    for k in 0..n {
-                        s.chi[keep * n + k] = s.chi[j * n + k];
-                    }
                     keep += 1;
                 }
             }
             s.idx.truncate(keep);
             s.b.truncate(keep);
-            s.chi.truncate(keep * n);
+        }
+        // χᵢ = (x − cᵢ) / r of the prototypes kept, computed as the
+        // distances above were (most candidates of the grid's cells lie
+        // beyond the cut-off).
+        for &i in &s.idx {
+            let p = &self.d.protos[i as usize * n..(i as usize + 1) * n];
+            for k in 0..n {
+                s.chi.push((x[k] - p[k]) * inv_r);
+            }
         }
         let mut total = 0.0;
         for b in s.b.iter_mut() {
