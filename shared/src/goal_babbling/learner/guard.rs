@@ -163,37 +163,15 @@ impl GoalBabbling {
 mod tests {
     use super::*;
     use crate::goal_babbling::validation::Validation;
-    use crate::params::LearningParams;
 
-    fn fk(q: &[f64]) -> Vec<f64> {
-        let (a, b) = (q[0], q[0] + q[1]);
-        vec![0.5 * a.cos() + 0.5 * b.cos(), 0.5 * a.sin() + 0.5 * b.sin()]
-    }
+    use crate::goal_babbling::learner::tests::{fk, setup};
+    use crate::goal_babbling::selection::Signal;
 
+    /// The learner tests' two-link arm and goals, on `validation`.
     fn learner(validation: Validation) -> GoalBabbling {
-        let params = LearningParams {
-            radius: 0.1,
-            samples_per_epoch: 50,
-            validation,
-            ..Default::default()
-        };
-        let q_home = [0.3, 1.2];
-        let goals = vec![
-            vec![0.6, 0.4],
-            vec![0.3, 0.7],
-            vec![0.7, 0.1],
-            vec![0.5, 0.6],
-        ];
-        GoalBabbling::new(
-            params,
-            vec![[-3.0, 3.0], [0.0, 3.0]],
-            &q_home,
-            &fk(&q_home),
-            goals,
-            1,
-        )
-        .unwrap()
-        .0
+        let mut gb = setup(Signal::Interest, false);
+        gb.params.validation = validation;
+        gb
     }
 
     /// One epoch of samples, then its end with the map's true errors, or

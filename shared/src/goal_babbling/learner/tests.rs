@@ -2,12 +2,12 @@ use super::*;
 use crate::goal_babbling::selection::Signal;
 
 /// A 2-link planar arm, enough to check the loop end to end.
-fn fk(q: &[f64]) -> Vec<f64> {
+pub(super) fn fk(q: &[f64]) -> Vec<f64> {
     let (a, b) = (q[0], q[0] + q[1]);
     vec![0.5 * a.cos() + 0.5 * b.cos(), 0.5 * a.sin() + 0.5 * b.sin()]
 }
 
-fn setup(signal: Signal, replay: bool) -> GoalBabbling {
+pub(super) fn setup(signal: Signal, replay: bool) -> GoalBabbling {
     let params = LearningParams {
         signal,
         replay,
